@@ -1,0 +1,94 @@
+"""Build a study's report: one self-contained HTML page, read from the study file alone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jinja2
+import numpy as np
+import pandas as pd
+
+from reports import figures, stats
+from reports.claims import evaluate
+from study.features import DEFAULT_GRIDS
+from study.protocol import Protocol, parse
+from study.runner import build_task, credit_delay
+from study.store import Store
+
+TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"), autoescape=True,
+                               undefined=jinja2.StrictUndefined)
+ROWS_HIDDEN = {"protocol_text"}
+
+
+def parameter_rows(protocol: Protocol) -> list[dict]:
+    """The parameters of every condition, like the thesis's Table 3.1."""
+    rows = []
+    for c in protocol.conditions:
+        p, t = c.params, c.teacher
+        rows.append({
+            "condition": c.label, "learner": c.learner, "e": ", ".join(f"{v:g}" for v in p.e), "beta": p.beta,
+            "bias": p.bias, "alpha_max": "none" if p.alpha_max is None else p.alpha_max, "human_model": p.human_model,
+            "credit": credit_delay(c), "epsilon": t.feedback_probability, "decay": t.feedback_decay,
+            "eta": t.mistake_probability, "delay": t.delay, "alternation": t.min_alternation_s,
+            "satisfied": "never" if t.satisfied_return is None else f"{t.satisfied_return:g} × {t.satisfied_episodes}"})
+    return rows
+
+
+def task_rows(protocol: Protocol) -> list[tuple[str, str]]:
+    task = build_task(protocol)
+    grid = protocol.features.centres if protocol.features else [list(c) for c in DEFAULT_GRIDS[task.name].centres]
+    shape = " × ".join(str(len(c)) for c in grid)
+    ranges = "; ".join(f"[{min(c):g}, {max(c):g}]" for c in grid)
+    return [("task", task.name), ("control period", f"{task.dt:g} s simulated, shown at {task.speed:g}×"),
+            ("episode limit", f"{task.max_steps} steps"),
+            ("features", f"Gaussian RBF grid {shape} = {int(np.prod([len(c) for c in grid]))}; centres {ranges}")]
+
+
+def build_report(study_file: str | Path, out_dir: str | Path | None = None) -> Path:
+    """Write ``report.html`` for a study file; returns its path."""
+    store = Store.open(study_file)
+    try:
+        meta, episodes, planned = store.meta(), store.episodes(), store.episodes_planned()
+    finally:
+        store.close()
+    protocol = parse(meta["protocol_text"], meta["protocol_path"])
+    out = Path(out_dir) if out_dir else Path(study_file).with_name(f"{protocol.study.name}-report")
+    out.mkdir(parents=True, exist_ok=True)
+    page = out / "report.html"
+    page.write_text(render(protocol, meta, episodes, planned, study_file), encoding="utf-8")
+    return page
+
+
+def render(protocol: Protocol, meta: dict, episodes: pd.DataFrame, planned: int, study_file: str | Path) -> str:
+    labels = {c.id: c.label for c in protocol.conditions}
+    a = protocol.analysis
+    recorded = episodes[episodes["stage"] == a.stage].assign(episode=lambda d: d["episode"] + 1)
+    context = {"protocol": protocol, "meta": meta, "study_file": str(study_file), "labels": labels,
+               "parameters": parameter_rows(protocol), "task_rows": task_rows(protocol),
+               "provenance": [(k, v) for k, v in sorted(meta.items()) if k not in ROWS_HIDDEN],
+               "recorded": len(episodes), "planned": planned, "results": None}
+    if not recorded.empty:
+        context["results"] = results(protocol, recorded, labels)
+    return TEMPLATES.get_template("report.html.j2").render(**context)
+
+
+def results(protocol: Protocol, recorded: pd.DataFrame, labels: dict[str, str]) -> dict:
+    """The figures and tables computed from the recorded episodes of the analysis stage."""
+    a = protocol.analysis
+    seed = protocol.study.seed
+    order = [c for c in labels if c in set(recorded["condition"])]
+    recorded = recorded.assign(condition=pd.Categorical(recorded["condition"], order)).sort_values("condition")
+    curves = stats.learning_curves(recorded, seed=seed)
+    per_run = stats.episodes_to_criterion(recorded, a.criterion, a.final_window)
+    reference = a.reference if a.reference in order else None
+    summary = stats.criterion_summary(recorded, a.criterion, a.final_window, reference, seed=seed)
+    corrections = recorded.groupby("condition", observed=True)["corrections"].mean()
+    summary["corrections"] = summary["condition"].map(corrections)
+    out = {"summary": summary.to_dict("records"), "reference": reference,
+           "claims": [evaluate(c, curves, summary) for c in a.claims],
+           "curves_png": figures.learning_curves(curves, labels, "return per episode", protocol.study.title),
+           "criterion_png": figures.criterion(per_run, summary, labels, a.criterion), "difference_png": None}
+    if reference is not None and a.scale is not None and len(order) > 1:
+        diff = stats.relative_difference(curves, reference, a.scale)
+        out["difference_png"] = figures.relative_difference(diff, labels, reference)
+    return out

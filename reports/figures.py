@@ -1,0 +1,73 @@
+"""Figures for the report, drawn with matplotlib's object API (no display needed).
+
+Each function takes the DataFrames of :mod:`reports.stats` and returns a PNG as a ``data:`` URI,
+ready to embed in a self-contained page.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import pandas as pd
+from matplotlib.figure import Figure
+
+PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
+
+
+def colour(labels: dict[str, str], condition: str) -> str:
+    """The same colour for a condition in every figure: its place in the protocol."""
+    return PALETTE[list(labels).index(condition) % len(PALETTE)]
+
+
+def to_data_uri(figure: Figure) -> str:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode()
+
+
+def learning_curves(curves: pd.DataFrame, labels: dict[str, str], ylabel: str, title: str) -> str:
+    """Mean return per episode with its 95% bootstrap band, one line per condition."""
+    figure = Figure(figsize=(7.5, 4.2))
+    ax = figure.subplots()
+    for condition, group in curves.groupby("condition", sort=False):
+        c = colour(labels, condition)
+        ax.plot(group["episode"], group["mean"], color=c, label=f"{labels[condition]} (n = {group['runs'].iloc[0]})")
+        ax.fill_between(group["episode"], group["low"], group["high"], color=c, alpha=0.2, linewidth=0)
+    ax.set(xlabel="episode", ylabel=ylabel, title=title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    return to_data_uri(figure)
+
+
+def criterion(per_run: pd.DataFrame, summary: pd.DataFrame, labels: dict[str, str], criterion: float) -> str:
+    """Each run's episodes to criterion; hollow triangles are runs censored at their last episode."""
+    figure = Figure(figsize=(7.5, 0.9 + 0.6 * len(summary)))
+    ax = figure.subplots()
+    for row, (condition, runs) in enumerate(per_run.groupby("condition", sort=False)):
+        c = colour(labels, condition)
+        jitter = (runs.reset_index(drop=True).index.to_numpy() % 7 - 3) * 0.05
+        reached = ~runs["censored"].to_numpy()
+        episodes = runs["episode"].to_numpy()
+        ax.scatter(episodes[reached], row + jitter[reached], color=c, s=18)
+        ax.scatter(episodes[~reached], row + jitter[~reached], facecolors="none", edgecolors=c, marker=">", s=30)
+        episodes = summary.loc[summary["condition"] == condition, "episodes"].item()
+        ax.plot([episodes, episodes], [row - 0.3, row + 0.3], color="black", linewidth=2)
+    ax.set_yticks(range(len(summary)), [labels[c] for c in summary["condition"]])
+    ax.set(xlabel=f"episodes to {criterion:.0%} of the final return (bar: mean curve)", ylim=(-0.6, len(summary) - 0.4))
+    ax.grid(alpha=0.3, axis="x")
+    return to_data_uri(figure)
+
+
+def relative_difference(diff: pd.DataFrame, labels: dict[str, str], reference: str) -> str:
+    """Figure 3.13: per-episode return difference to the reference condition, % of the maximum."""
+    figure = Figure(figsize=(7.5, 3.6))
+    ax = figure.subplots()
+    for condition, group in diff.groupby("condition", sort=False):
+        ax.plot(group["episode"], group["difference"], color=colour(labels, condition), marker="o", markersize=3,
+                label=labels[condition])
+    ax.axhline(0, color="black", linewidth=0.8)
+    ax.set(xlabel="episode", ylabel=f"difference to {labels[reference]} (% of max)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return to_data_uri(figure)

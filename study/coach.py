@@ -1,0 +1,151 @@
+"""COACH: COrrective Advice Communicated by Humans, for linear models of RBF features (thesis 3.2).
+
+Notation (the thesis's): s the state, f = f(s) its features (shape F), P(s) = wᵀf the policy,
+H(s) = vᵀf the model of the human feedback, h in {-1, 0, +1} the correction per action
+dimension, e the error magnitude, β the human model's learning rate, c_k the credits.
+
+On a correction, per action dimension with h ≠ 0 (Algorithm 3.2, lines 14-23):
+
+    f_cred = Σ_k c_k f_{t-k}                                                    (3.9)
+    v ← v + β (h - vᵀf_cred) f_cred                                              (3.8)
+    α = min(|vᵀf_cred| + bias, α_max)                                            (3.1)
+    w ← w + α · h·e · f_cred                                                     (3.4), (3.6)
+
+α is computed with the updated v, as line 20 follows line 19 (and as in the thesis group's
+``linear_RBFs.py``). The ablations of section 3.3.5 replace H:
+
+- ``human_model="none"``: the constant rate α = bias, what (3.1) leaves without H (Algorithm 3.1
+  when the credit is ``"none"`` too);
+- ``human_model="average"``: H is a running average of past h, H ← H + β (h - H), the same for
+  every state.
+
+All arrays carry a leading run axis B, so N simulated participants learn in one batch.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from annotated_types import Gt, MinLen
+from pydantic import BeforeValidator, ConfigDict
+from pydantic.dataclasses import dataclass
+
+from study.features import RBFGrid
+
+#: Table 3.1's COACH parameters per task; other parameters keep their defaults.
+TABLE_3_1 = {
+    "mountaincar": {"e": (0.5,), "beta": 0.35},
+    "cartpole": {"e": (0.5,), "beta": 0.35},
+    "cartpole-centred": {"e": (0.5,), "beta": 0.35},
+}
+
+
+def per_dimension(value: object) -> object:
+    """Let a protocol write ``e = 0.5`` for a one-dimensional action."""
+    return (value,) if isinstance(value, (int, float)) else value
+
+
+@dataclass(frozen=True, config=ConfigDict(extra="forbid", use_attribute_docstrings=True))
+class CoachParams:
+    """COACH's parameters, as a protocol's ``[conditions.params]`` gives them."""
+
+    e: Annotated[tuple[Annotated[float, Gt(0)], ...], MinLen(1), BeforeValidator(per_dimension)] = (0.5,)
+    """Error magnitude per action dimension, in action units (Table 3.1)."""
+    beta: Annotated[float, Gt(0)] = 0.35
+    """Learning rate β of the human-feedback model H (Table 3.1)."""
+    bias: Annotated[float, Gt(0)] = 0.5
+    """The default learning rate, α where |H| = 0 (3.1). The thesis gives no value; see the README."""
+    alpha_max: Annotated[float, Gt(0)] | None = None
+    """Optional bound on the adaptive rate α (3.2.3)."""
+    human_model: Literal["state", "none", "average"] = "state"
+    """H as the thesis builds it (``state``), or one of the two ablations of section 3.3.5."""
+    credit: str = "teacher"
+    """Delay density of the credit assigner: ``teacher`` matches the paired teacher's delay."""
+
+
+def credited_features(history: np.ndarray, credit: np.ndarray, t: int) -> np.ndarray:
+    """f_cred = Σ_k c_k f_{t-k} over a ring buffer of past features (3.9).
+
+    Parameters
+    ----------
+    history : array, shape (B, n, F)
+        Features of step j stored in slot j mod n; slots of a run's earlier episodes are zero.
+    credit : array, shape (n,)
+        c_k for k = 0 … n-1 steps back.
+    t : int
+        The current step's index.
+
+    Returns
+    -------
+    array, shape (B, F)
+    """
+    back = np.flatnonzero(credit)
+    slots = (t - back) % len(credit)
+    return (credit[back][None, :, None] * history[:, slots]).sum(axis=1)
+
+
+class Coach:
+    """COACH for a batch of runs (Algorithms 3.1 and 3.2, with multi-dimensional actions, 3.2.4).
+
+    Parameters
+    ----------
+    params : CoachParams
+    features : RBFGrid
+    credit : array, shape (n,)
+        Credits from :func:`study.credit.credits` for the control period at hand.
+    n_runs : int
+    """
+
+    def __init__(self, params: CoachParams, features: RBFGrid, credit: np.ndarray, n_runs: int):
+        self.params = params
+        self.features = features
+        self.credit = credit
+        self.e = np.asarray(params.e, dtype=float)
+        shape = (n_runs, len(self.e), features.n_features)
+        self.w = np.zeros(shape)  # policy weights: P starts at 0 everywhere (3.3)
+        self.v = np.zeros(shape)  # human-model weights
+        self.h_mean = np.zeros(shape[:2])  # the "average" ablation's H
+        self.history = np.zeros((n_runs, len(credit), features.n_features))
+        self.t = 0
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """P(s) for a batch of observations, shape (B, n) -> (B, D); remembers f(s) for credit."""
+        f = self.features(obs)
+        self.t += 1
+        self.history[:, self.t % len(self.credit)] = f
+        return (self.w * f[:, None, :]).sum(axis=-1)
+
+    def learn(self, h: np.ndarray) -> None:
+        """Apply the corrections h (shape (B, D), entries in {-1, 0, 1}) of the last step."""
+        given = h != 0
+        if not given.any():
+            return
+        f = credited_features(self.history, self.credit, self.t)[:, None, :]
+        rate = self._rate(h, given, f)
+        self.w += (rate * h * self.e)[:, :, None] * f
+
+    def _rate(self, h: np.ndarray, given: np.ndarray, f: np.ndarray) -> np.ndarray:
+        p = self.params
+        if p.human_model == "none":
+            return np.full(h.shape, p.bias)
+        if p.human_model == "average":
+            self.h_mean += given * p.beta * (h - self.h_mean)
+            prediction = self.h_mean
+        else:
+            error = given * (h - (self.v * f).sum(axis=-1))
+            self.v += (p.beta * error)[:, :, None] * f
+            prediction = (self.v * f).sum(axis=-1)
+        rate = np.abs(prediction) + p.bias
+        return rate if p.alpha_max is None else np.minimum(rate, p.alpha_max)
+
+    def start_episode(self, run: int) -> None:
+        """Forget the previous episode's features: credit never crosses an episode boundary."""
+        self.history[run] = 0.0
+
+    def snapshot(self, run: int) -> dict[str, np.ndarray]:
+        """The run's learned state, enough to continue exactly where it stopped."""
+        return {"w": self.w[run].copy(), "v": self.v[run].copy(), "h_mean": self.h_mean[run].copy()}
+
+    def restore(self, run: int, snapshot: dict[str, np.ndarray]) -> None:
+        self.w[run], self.v[run], self.h_mean[run] = snapshot["w"], snapshot["v"], snapshot["h_mean"]

@@ -1,0 +1,90 @@
+"""The human response delay, and the credit assigner built on it (thesis 3.2, eqs. 3.2-3.3).
+
+A person reacts to what they saw some time ago. The delay density pdf_delay gives how long; the
+credit of the step k control periods back is the delay's probability of falling in that step,
+
+    c_k = ∫_{kT}^{(k+1)T} pdf_delay(x) dx,        Σ_k c_k ≈ 1,                  (3.2), (3.3)
+
+with T the wall-clock control period (the task's dt divided by its speed factor). A faster
+simulation has a shorter T, so the same delay covers more steps.
+
+Named densities
+---------------
+``"tamer-uniform"`` (the default for people)
+    Uniform on [0.2, 0.6] s: the density TAMER used for Mountain Car (Knox & Stone, "Interactively
+    shaping agents via human reinforcement: the TAMER framework", K-CAP 2009; the thesis says its
+    credit assigner uses TAMER's densities, 3.2.1). Known from secondary sources (the pyirl TAMER
+    port cites the same interval); Deep TAMER (Warnell et al. 2018) widened it to [0.2, 4] s.
+``"tamer-gamma"``
+    Gamma with shape 2 and scale 0.28 s, TAMER's density for Tetris (same paper).
+``"none"``
+    No delay: all the credit falls on the step just executed. This is the thesis's own simulated
+    teacher (3.18), which judges the current state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+DELAY_DENSITIES = {
+    "none": None,
+    "tamer-uniform": stats.uniform(loc=0.2, scale=0.4),
+    "tamer-gamma": stats.gamma(a=2.0, scale=0.28),
+}
+
+#: Probability mass beyond the credit window; a density with an infinite tail is cut there.
+TAIL_MASS = 1e-3
+
+
+def credits(delay: str, period: float) -> np.ndarray:
+    """Credits c_k of the steps k = 0, 1, ... control periods back (3.2).
+
+    Parameters
+    ----------
+    delay : str
+        A name in :data:`DELAY_DENSITIES`.
+    period : float
+        Wall-clock seconds per control step.
+
+    Returns
+    -------
+    array, shape (n,)
+        ``c[0]`` belongs to the step just executed; n spans the density's support up to
+        :data:`TAIL_MASS`.
+
+    Examples
+    --------
+    Cart-Pole at 1× (T = 0.02 s): U(0.2, 0.6) s covers the 20 steps 10 to 29 back, 0.05 each.
+
+    >>> c = credits("tamer-uniform", 0.02)
+    >>> (np.flatnonzero(c)[[0, -1]], c.max().round(4))
+    (array([10, 29]), np.float64(0.05))
+    """
+    density = _density(delay)
+    if density is None:
+        return np.ones(1)
+    n = int(np.ceil(density.ppf(1 - TAIL_MASS) / period))
+    edges = density.cdf(period * np.arange(n + 1))
+    c = np.diff(edges)
+    return c[: np.flatnonzero(c > 0)[-1] + 1]
+
+
+def delay_steps(delay: str, period: float, u: np.ndarray) -> np.ndarray:
+    """Reaction delays in control steps, drawn by inverting the delay's CDF at uniforms ``u``.
+
+    The delay falls in step k exactly when its credit is c_k, so a simulated teacher with this
+    delay and a learner crediting with :func:`credits` agree; delays beyond the credit window
+    are clipped to its last step.
+    """
+    density = _density(delay)
+    if density is None:
+        return np.zeros(np.shape(u), dtype=int)
+    window = len(credits(delay, period))
+    return np.minimum(np.floor(density.ppf(u) / period).astype(int), window - 1)
+
+
+def _density(delay: str):
+    if delay not in DELAY_DENSITIES:
+        raise ValueError(f"unknown delay density {delay!r}; valid names are {sorted(DELAY_DENSITIES)}")
+    return DELAY_DENSITIES[delay]

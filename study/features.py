@@ -1,0 +1,73 @@
+"""Gaussian RBF grids: the feature vector f(s) of the linear models P(s) = wᵀf and H(s) = vᵀf.
+
+Each state dimension d has centres c_d and width σ_d (the spacing between its centres). A state's
+membership in centre k of dimension d is exp(-(s_d - c_dk)² / 2σ_d²), normalised over the
+centres of that dimension; the features are all products of one membership per dimension, so a
+4×4×4×4 grid gives 256 features that sum to 1 (as in the thesis group's ``linear_RBFs.py``).
+Normalised memberships make P an interpolation between the weights of the nearest centres, which
+saturates beyond the outermost centres instead of decaying to zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RBFGrid:
+    """A tensor-product grid of normalised Gaussian memberships.
+
+    Attributes
+    ----------
+    centres : tuple of arrays
+        The centres of each state dimension, in the state's units.
+    """
+
+    centres: tuple[np.ndarray, ...]
+
+    @property
+    def widths(self) -> np.ndarray:
+        """σ per dimension: the spacing between neighbouring centres."""
+        return np.array([c[1] - c[0] for c in self.centres])
+
+    @property
+    def n_features(self) -> int:
+        return int(np.prod([len(c) for c in self.centres]))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Features of a batch of observations.
+
+        Parameters
+        ----------
+        obs : array, shape (B, n)
+
+        Returns
+        -------
+        array, shape (B, F), rows summing to 1
+        """
+        features = np.ones((len(obs), 1))
+        for d, (centres, width) in enumerate(zip(self.centres, self.widths)):
+            z = -0.5 * ((obs[:, d : d + 1] - centres) / width) ** 2
+            # Shifting by the row maximum keeps far-away states from underflowing to 0/0.
+            m = np.exp(z - z.max(axis=1, keepdims=True))
+            m /= m.sum(axis=1, keepdims=True)
+            features = (features[:, :, None] * m[:, None, :]).reshape(len(obs), -1)
+        return features
+
+
+def uniform_grid(low: list[float], high: list[float], counts: list[int]) -> RBFGrid:
+    """Centres spread evenly from ``low`` to ``high`` in each dimension."""
+    return RBFGrid(tuple(np.linspace(lo, hi, k) for lo, hi, k in zip(low, high, counts)))
+
+
+#: Default grids per task. Cart-Pole follows the thesis group's public COACH code
+#: (rperezdattari/COACH-gym, ``linear_RBFs.py``): 4 centres per dimension packed close to
+#: upright (x ±1.44 m, ẋ ±0.12 m/s, θ ±0.126 rad, θ̇ ±0.4 rad/s), where the fine corrections
+#: of balancing happen. Mountain Car spreads 10×10 centres over its whole state box (3.3.1).
+DEFAULT_GRIDS = {
+    "cartpole": uniform_grid([-1.44, -0.12, -0.126, -0.4], [1.44, 0.12, 0.126, 0.4], [4, 4, 4, 4]),
+    "mountaincar": uniform_grid([-1.2, -0.07], [0.6, 0.07], [10, 10]),
+}
+DEFAULT_GRIDS["cartpole-centred"] = DEFAULT_GRIDS["cartpole"]

@@ -1,0 +1,82 @@
+"""The plan: every run a protocol asks for, each with its own seed.
+
+A run is one (participant, condition, stage, run) cell. Its generator is spawned from the study
+seed with the spawn key (participant, condition, stage, run), indices into the protocol's lists,
+so a run's random numbers do not depend on how many participants there are, on the order in
+which runs execute, or on which runs share a batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from study.protocol import Protocol
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the plan."""
+
+    participant: str
+    participant_index: int
+    condition: str
+    condition_index: int
+    position: int  # where the condition falls in this participant's order, from 0
+    stage: str
+    stage_index: int
+    run: int
+    episodes: int
+    seed: int
+
+    @property
+    def spawn_key(self) -> tuple[int, int, int, int]:
+        return (self.participant_index, self.condition_index, self.stage_index, self.run)
+
+    def generator(self) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=self.spawn_key))
+
+
+def williams_rows(n: int) -> list[list[int]]:
+    """A Williams design: every condition precedes every other equally often.
+
+    For even n, n rows; for odd n, the n rows and their reverses. Row 0 is
+    0, 1, n-1, 2, n-2, ...; row r adds r to it modulo n.
+    """
+    first, low, high = [0], 1, n - 1
+    while len(first) < n:
+        first.append(low)
+        low += 1
+        if len(first) < n:
+            first.append(high)
+            high -= 1
+    rows = [[(c + r) % n for c in first] for r in range(n)]
+    return rows if n % 2 == 0 else rows + [row[::-1] for row in rows]
+
+
+def condition_order(protocol: Protocol, participant_index: int) -> list[int]:
+    """Indices of the conditions in the order this participant meets them."""
+    n = len(protocol.conditions)
+    if protocol.order.scheme == "fixed":
+        return list(range(n))
+    rows = williams_rows(n)
+    return rows[participant_index % len(rows)]
+
+
+def participant_label(index: int) -> str:
+    """BIDS-style label of a simulated participant: sub-sim01, sub-sim02, ..."""
+    return f"sub-sim{index + 1:02d}"
+
+
+def build_plan(protocol: Protocol, participants: int | None = None) -> list[Job]:
+    """Every run of the study, participant by participant in each one's condition order."""
+    count = participants or protocol.participants.simulated
+    jobs = []
+    for p in range(count):
+        for position, c in enumerate(condition_order(protocol, p)):
+            for s, stage in protocol.learning_stages:
+                for run in range(stage.runs):
+                    jobs.append(Job(participant_label(p), p, protocol.conditions[c].id, c, position,
+                                    stage.kind, s, run, stage.episodes, protocol.study.seed))
+    return jobs

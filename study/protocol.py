@@ -1,0 +1,264 @@
+"""Protocol files: what a study runs, validated against a schema when loaded.
+
+A protocol is a TOML file. Its tables: ``[study]`` (name, seed), ``[task]``, optional
+``[features]``, one ``[[conditions]]`` per learning condition, the ``[[stages]]`` every
+condition goes through, ``[order]`` (counterbalancing), ``[participants]`` (and their teacher
+model), ``[record]`` and ``[analysis]`` (the criterion and the thesis's claims). The schema is
+the pydantic models below; every error names the file, the key, what was expected and, for a
+name, the valid choices.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from annotated_types import Ge, Gt, Le, MinLen
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from study.coach import TABLE_3_1, CoachParams
+from study.credit import DELAY_DENSITIES
+from study.teacher import TeacherModel
+from tasks import TASKS
+
+Slug = Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9-]*$")]
+TaskName = Literal[tuple(TASKS)]  # type: ignore[valid-type]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+
+
+class StudyInfo(Strict):
+    name: Slug
+    """File-safe study name; the study file is ``<name>.sqlite``."""
+    title: str
+    """One line for the report's heading."""
+    seed: Annotated[int, Ge(0)]
+    """The study seed: every run's generator is spawned from it."""
+    description: str = ""
+    """What the study reproduces, shown in the report."""
+
+
+class TaskSpec(Strict):
+    name: TaskName
+    """Which task, by name."""
+    speed: Annotated[float, Gt(0)] = 1.0
+    """Live pacing factor: 5 shows the simulation five times faster (3.3.2)."""
+    max_steps: Annotated[int, Gt(0)] | None = None
+    """Episode limit; the task's own when left out."""
+
+
+class FeatureSpec(Strict):
+    centres: Annotated[list[Annotated[list[float], MinLen(2)]], MinLen(1)]
+    """RBF centres per state dimension, increasing and evenly spaced."""
+
+
+class Condition(Strict):
+    id: Slug
+    """Short name used in the records and the report."""
+    label: str
+    """Name shown in figures and tables."""
+    learner: Literal["coach"]
+    """The learning algorithm."""
+    params: CoachParams = CoachParams()
+    """The learner's parameters; Table 3.1's values for the task when left out."""
+    teacher: TeacherModel = TeacherModel()
+    """The simulated teacher for this condition: ``[participants.teacher]`` plus overrides."""
+    instructions: str = ""
+    """What participants are told about the feedback to give in this condition."""
+
+
+class Stage(Strict):
+    kind: Literal["instructions", "demo", "practice", "teaching", "break"]
+    """Practice and teaching stages run episodes; the others are screens for live sessions."""
+    runs: Annotated[int, Gt(0)] = 1
+    """Independent learning runs (each from scratch) per participant and condition."""
+    episodes: Annotated[int, Gt(0)] | None = None
+    """Episodes per run; required for practice and teaching."""
+    text: str = ""
+    """Screen text of an instructions or break stage."""
+    seconds: Annotated[float, Gt(0)] = 60.0
+    """How long the demo shows the oracle performing the task."""
+
+    @model_validator(mode="after")
+    def _episodes_where_learning(self) -> Stage:
+        if self.kind in ("practice", "teaching") and self.episodes is None:
+            raise ValueError(f"a {self.kind} stage needs 'episodes', the number of episodes per run")
+        return self
+
+
+class Order(Strict):
+    scheme: Literal["latin-square", "fixed"] = "latin-square"
+    """latin-square: a Williams design, balanced for first-order carry-over; fixed: as listed."""
+
+
+class Participants(Strict):
+    simulated: Annotated[int, Gt(0)]
+    """How many simulated participants take part."""
+    teacher: TeacherModel = TeacherModel()
+    """Their teacher model (each condition may override parts of it)."""
+
+
+class Record(Strict):
+    trace_stride: Annotated[int, Ge(0)] = 1
+    """Keep every n-th step in the step traces; 0 keeps none."""
+
+
+class Claim(Strict):
+    text: str
+    """The thesis's words."""
+    metric: Literal["criterion_ratio", "first_episode_at_least", "mean_difference"]
+    """criterion_ratio: episodes to criterion of condition / reference; first_episode_at_least:
+    first episode whose mean return reaches threshold; mean_difference: mean return of condition
+    minus reference over the first ``episodes`` episodes."""
+    condition: Slug
+    reference: Slug | None = None
+    threshold: float | None = None
+    episodes: Annotated[int, Gt(0)] | None = None
+    thesis_value: float
+    """The thesis's number for this metric."""
+
+
+class Analysis(Strict):
+    stage: Literal["practice", "teaching"] = "teaching"
+    """Which stage's runs make the learning curves (3.3: practice is not used)."""
+    criterion: Annotated[float, Gt(0), Le(1)] = 0.95
+    """Episodes to criterion: the first episode at this fraction of the final return (3.3.5)."""
+    final_window: Annotated[int, Gt(0)] = 5
+    """The final return is the mean of this many last episodes."""
+    reference: Slug | None = None
+    """Condition the relative-difference figure (3.13) compares against."""
+    scale: Annotated[float, Gt(0)] | None = None
+    """Normaliser of that difference: the best possible return (5,000 for Cart-Pole)."""
+    claims: list[Claim] = []
+
+
+class Protocol(Strict):
+    study: StudyInfo
+    task: TaskSpec
+    features: FeatureSpec | None = None
+    conditions: Annotated[list[Condition], MinLen(1)]
+    stages: Annotated[list[Stage], MinLen(1)]
+    order: Order = Order()
+    participants: Participants
+    record: Record = Record()
+    analysis: Analysis = Analysis()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_defaults(cls, data: Any) -> Any:
+        """Table 3.1 fills a condition's missing parameters; the shared teacher its teacher's."""
+        if not isinstance(data, dict):
+            return data
+        task = data.get("task", {}).get("name") if isinstance(data.get("task"), dict) else None
+        teacher = data.get("participants", {}).get("teacher", {}) if isinstance(data.get("participants"), dict) else {}
+        for condition in data.get("conditions", []) if isinstance(data.get("conditions"), list) else []:
+            if isinstance(condition, dict):
+                if isinstance(condition.get("params", {}), dict):
+                    condition["params"] = {**TABLE_3_1.get(task, {}), **condition.get("params", {})}
+                if isinstance(teacher, dict) and isinstance(condition.get("teacher", {}), dict):
+                    condition["teacher"] = {**teacher, **condition.get("teacher", {})}
+        return data
+
+    @field_validator("conditions")
+    @classmethod
+    def _unique_ids(cls, conditions: list[Condition]) -> list[Condition]:
+        ids = [c.id for c in conditions]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"condition ids must be unique, got {ids}")
+        for c in conditions:
+            for name in (c.teacher.delay, c.params.credit):
+                if name not in DELAY_DENSITIES and name != "teacher":
+                    raise ValueError(f"condition {c.id!r}: unknown delay density {name!r}; valid: {sorted(DELAY_DENSITIES)}")
+        return conditions
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Protocol:
+        if not any(s.kind in ("practice", "teaching") for s in self.stages):
+            raise ValueError("the stages need at least one practice or teaching stage")
+        ids = {c.id for c in self.conditions}
+        named = [self.analysis.reference] + [n for c in self.analysis.claims for n in (c.condition, c.reference)]
+        for name in named:
+            if name is not None and name not in ids:
+                raise ValueError(f"analysis names condition {name!r}, which is not one of {sorted(ids)}")
+        return self
+
+    @property
+    def learning_stages(self) -> list[tuple[int, Stage]]:
+        """(index, stage) of the stages that run episodes."""
+        return [(i, s) for i, s in enumerate(self.stages) if s.episodes is not None]
+
+
+class ProtocolError(ValueError):
+    """A protocol file that cannot be used; ``str()`` lists every problem, one per line."""
+
+
+def load(path: str | Path) -> tuple[Protocol, str]:
+    """Read and validate a protocol file; returns the protocol and its exact text."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ProtocolError(f"{path}: cannot read the protocol: {err.strerror}") from None
+    return parse(text, str(path)), text
+
+
+def parse(text: str, source: str = "<protocol>") -> Protocol:
+    """Validate protocol text; ``source`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ProtocolError(f"{source}: TOML syntax error: {err}") from None
+    try:
+        return Protocol.model_validate(data)
+    except ValidationError as err:
+        raise ProtocolError("\n".join(_describe(source, e) for e in err.errors())) from None
+
+
+def _describe(source: str, error: dict) -> str:
+    """One line per problem: file, key, what was expected, what was found."""
+    loc = [part for part in error["loc"] if not (isinstance(part, str) and part.startswith("function-"))]
+    key = _key(loc)
+    kind, found = error["type"], error.get("input")
+    if kind == "missing":
+        return f"{source}: {key}: required key is missing"
+    if kind == "extra_forbidden":
+        valid = _valid_keys(loc[:-1])
+        hint = _close(str(loc[-1]), valid)
+        return f"{source}: {key}: unknown key{hint}; valid keys here: {', '.join(valid)}"
+    if kind == "literal_error":
+        choices = error["ctx"]["expected"]
+        return f"{source}: {key}: expected one of {choices}, got {found!r}{_close(str(found), _names(choices))}"
+    message = error["msg"].removeprefix("Value error, ")
+    return f"{source}: {key}: {message}" + ("" if kind == "value_error" else f", got {found!r}")
+
+
+def _key(loc: list) -> str:
+    """``['conditions', 0, 'params', 'e']`` -> ``conditions[0].params.e``."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _valid_keys(loc: list) -> list[str]:
+    """The keys the schema allows at ``loc``."""
+    model: Any = Protocol
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        annotation = model.__pydantic_fields__[part].annotation
+        model = next((a for a in getattr(annotation, "__args__", ()) if hasattr(a, "__pydantic_fields__")), annotation)
+    return sorted(model.__pydantic_fields__) if hasattr(model, "__pydantic_fields__") else []
+
+
+def _names(expected: str) -> list[str]:
+    return [n.strip(" '") for n in expected.replace(" or ", ",").split(",")]
+
+
+def _close(word: str, choices: list[str]) -> str:
+    match = difflib.get_close_matches(word, choices, n=1)
+    return f" (did you mean {match[0]!r}?)" if match else ""

@@ -1,0 +1,51 @@
+"""What produced a study file: the protocol, the code and the software around it."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import platform
+import subprocess
+from datetime import datetime, timezone
+from pathlib import Path
+
+PACKAGES = ("numpy", "scipy", "pandas", "pydantic", "gymnasium")
+
+
+def package_version() -> str:
+    try:
+        return importlib.metadata.version("coach-study")
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def git_commit(where: Path = Path(__file__).parent) -> str:
+    """The commit the code was run from, marked ``-dirty`` with uncommitted changes; or ``none``."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(where), *args], capture_output=True, text=True,
+                              check=True, timeout=10).stdout.strip()
+    try:
+        commit = git("rev-parse", "HEAD")
+        return commit + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    except (OSError, subprocess.SubprocessError):
+        return "none"
+
+
+def provenance(protocol_text: str, protocol_path: str, seed: int, participants: int) -> dict[str, str]:
+    """Key/value provenance for the study file's ``meta`` table."""
+    meta = {
+        "protocol_path": protocol_path,
+        "protocol_text": protocol_text,
+        "protocol_sha256": hashlib.sha256(protocol_text.encode()).hexdigest(),
+        "study_seed": str(seed),
+        "participants": str(participants),
+        "seed_scheme": "numpy SeedSequence(study_seed, spawn_key=(participant, condition, stage, run))",
+        "coach_study_version": package_version(),
+        "git_commit": git_commit(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+    for name in PACKAGES:
+        meta[f"{name}_version"] = importlib.metadata.version(name)
+    return meta

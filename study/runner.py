@@ -1,0 +1,199 @@
+"""Run a protocol with simulated participants: all runs of a condition and stage as one batch.
+
+Within a batch every run keeps its own generator, episode counter and learner row, and a
+run's arithmetic never mixes with another's, so a run gives the same numbers alone, in any
+batch, and after a resume. When a run's episode ends, the runner commits it (with its trace and
+the learner's, teacher's and generator's state) before drawing anything for the next one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from study.coach import Coach
+from study.credit import credits
+from study.features import DEFAULT_GRIDS, RBFGrid
+from study.plan import Job, build_plan
+from study.protocol import Condition, Protocol
+from study.provenance import provenance
+from study.store import EpisodeRecord, Store, StoreError
+from study.teacher import CorrectiveTeacher
+from tasks import Task, control_period, make_task
+
+
+def build_task(protocol: Protocol) -> Task:
+    spec = protocol.task
+    settings = {"speed": spec.speed} | ({"max_steps": spec.max_steps} if spec.max_steps else {})
+    return make_task(spec.name, **settings)
+
+
+def build_features(protocol: Protocol) -> RBFGrid:
+    if protocol.features is not None:
+        return RBFGrid(tuple(np.array(c) for c in protocol.features.centres))
+    return DEFAULT_GRIDS[protocol.task.name]
+
+
+def credit_delay(condition: Condition) -> str:
+    """The credit assigner's delay density: the paired teacher's unless the protocol names one."""
+    return condition.teacher.delay if condition.params.credit == "teacher" else condition.params.credit
+
+
+class Batch:
+    """The runs of one condition and stage, stepped together."""
+
+    def __init__(self, protocol: Protocol, jobs: list[Job], run_ids: list[int]):
+        condition = protocol.conditions[jobs[0].condition_index]
+        self.task = task = build_task(protocol)
+        period = control_period(task)
+        n = len(jobs)
+        self.learner = Coach(condition.params, build_features(protocol), credits(credit_delay(condition), period), n)
+        self.teacher = CorrectiveTeacher(condition.teacher, task.oracle, task.obs_dim, task.action_dim, n,
+                                         period, task.max_steps)
+        self.run_ids = run_ids
+        self.planned = np.array([j.episodes for j in jobs])
+        self.generators = [j.generator() for j in jobs]
+        self.episode = np.zeros(n, dtype=int)
+        self.state = np.zeros((n, task.obs_dim))
+        self.steps = np.zeros(n, dtype=int)
+        self.returns = np.zeros(n)
+        self.corrections = np.zeros(n, dtype=int)
+        self.terminal = np.zeros(n, dtype=bool)
+        self.stride = protocol.record.trace_stride
+        shape = (n, task.max_steps) if self.stride else (n, 0)
+        self.trace = {"obs": np.zeros((*shape, task.obs_dim), np.float32),
+                      "action": np.zeros((*shape, task.action_dim), np.float32),
+                      "h": np.zeros((*shape, task.action_dim), np.int8),
+                      "reward": np.zeros(shape, np.float32)}
+
+    def resume(self, run: int, episodes_done: int, state: dict[str, np.ndarray], generator: dict) -> None:
+        """Continue a run after its last committed episode."""
+        self.episode[run] = episodes_done
+        self.learner.restore(run, {k.removeprefix("learner."): v for k, v in state.items() if k.startswith("learner.")})
+        self.teacher.restore(run, {k.removeprefix("teacher."): v for k, v in state.items() if k.startswith("teacher.")})
+        self.generators[run].bit_generator.state = generator
+
+    def run(self, on_commit) -> None:
+        """Step until every run has its planned episodes; ``on_commit(records)`` persists them."""
+        for run in range(len(self.run_ids)):
+            self.start_episode(run)
+        active = self.episode < self.planned
+        while active.any():
+            done = self.step()
+            if done.any():
+                ended = np.flatnonzero(done & active)
+                on_commit([self.record(run) for run in ended])
+                self.episode[ended] += 1
+                active = self.episode < self.planned
+                for run in np.flatnonzero(done):
+                    self.start_episode(run)
+
+    def start_episode(self, run: int) -> None:
+        rng = self.generators[run]
+        self.state[run] = self.task.initial_state(rng, 1)[0]
+        self.teacher.start_episode(run, rng, int(self.episode[run]))
+        self.learner.start_episode(run)
+        self.steps[run], self.returns[run], self.corrections[run] = 0, 0.0, 0
+
+    def step(self) -> np.ndarray:
+        """One control step of every run; returns where an episode ended."""
+        task = self.task
+        obs = task.observe(self.state)
+        action = self.learner.act(obs)
+        h = self.teacher.feedback(obs, action)
+        self.learner.learn(h)
+        next_state = task.step(self.state, action)
+        reward = task.reward(self.state, action, next_state)
+        if self.stride:
+            runs = np.arange(len(obs))
+            for key, value in (("obs", obs), ("action", action), ("h", h), ("reward", reward)):
+                self.trace[key][runs, self.steps] = value
+        self.returns += reward
+        self.corrections += h.any(axis=1)
+        self.steps += 1
+        self.terminal = task.terminated(next_state)
+        self.state = next_state
+        return self.terminal | (self.steps >= task.max_steps)
+
+    def record(self, run: int) -> EpisodeRecord:
+        self.teacher.end_episode(run, float(self.returns[run]))
+        length = int(self.steps[run])
+        state = {f"learner.{k}": v for k, v in self.learner.snapshot(run).items()}
+        state |= {f"teacher.{k}": v for k, v in self.teacher.snapshot(run).items()}
+        trace = {k: v[run, :length:self.stride] for k, v in self.trace.items()} if self.stride else None
+        return EpisodeRecord(self.run_ids[run], int(self.episode[run]), float(self.returns[run]), length,
+                             int(self.corrections[run]), bool(self.terminal[run]), trace, self.stride, state,
+                             self.generators[run].bit_generator.state)
+
+
+def study_path(protocol: Protocol, out_dir: str | Path) -> Path:
+    return Path(out_dir) / f"{protocol.study.name}.sqlite"
+
+
+def set_aside(path: Path) -> Path:
+    """Move a study file (with its WAL companions) out of the way; nothing is deleted."""
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    target = path.with_name(f"{path.name}.replaced-{stamp}")
+    for suffix in ("", "-wal", "-shm"):
+        source = Path(f"{path}{suffix}")
+        if source.exists():
+            shutil.move(source, f"{target}{suffix}")
+    return target
+
+
+def open_study(protocol: Protocol, text: str, source: str, path: Path, participants: int | None,
+               resume: bool) -> tuple[Store, int]:
+    """The study file to write, new or resumed, and the number of participants."""
+    if not resume:
+        count = participants or protocol.participants.simulated
+        return Store.create(path, provenance(text, source, protocol.study.seed, count)), count
+    store = Store.open(path)
+    meta = store.meta()
+    if meta["protocol_sha256"] != provenance(text, source, 0, 0)["protocol_sha256"]:
+        raise StoreError(f"{path} was started from a different protocol text than {source}; "
+                         "resume with the original protocol, or start a new study with another --out")
+    count = int(meta["participants"])
+    if participants not in (None, count):
+        raise StoreError(f"{path} was started with {count} participants, not {participants}")
+    return store, count
+
+
+def simulate(protocol: Protocol, text: str, source: str, out_dir: str | Path, participants: int | None = None,
+             resume: bool = False, progress: bool = True) -> Path:
+    """Run every planned run not yet recorded; returns the study file's path."""
+    path = study_path(protocol, out_dir)
+    store, count = open_study(protocol, text, source, path, participants, resume)
+    try:
+        jobs = build_plan(protocol, count)
+        ids = store.add_runs(jobs)
+        done = store.episodes_done()
+        total = sum(j.episodes for j in jobs)
+        with tqdm(total=total, initial=sum(done.values()), unit="episode", disable=not progress,
+                  desc=protocol.study.name) as bar:
+            key = lambda j: (j.condition_index, j.stage_index)  # noqa: E731
+            for (_, stage), group in itertools.groupby(sorted(jobs, key=key), key=key):
+                todo = [j for j in group if done.get(ids[j.spawn_key], 0) < j.episodes]
+                if todo:
+                    bar.set_postfix_str(f"{todo[0].condition} · {todo[0].stage}")
+                    run_batch(protocol, todo, ids, done, store, bar)
+    finally:
+        store.close()
+    return path
+
+
+def run_batch(protocol: Protocol, jobs: list[Job], ids: dict, done: dict, store: Store, bar: tqdm) -> None:
+    batch = Batch(protocol, jobs, [ids[j.spawn_key] for j in jobs])
+    for run, job in enumerate(jobs):
+        if done.get(ids[job.spawn_key], 0):
+            batch.resume(run, done[ids[job.spawn_key]], *store.last_snapshot(ids[job.spawn_key]))
+
+    def commit(records: list[EpisodeRecord]) -> None:
+        store.commit(records)
+        bar.update(len(records))
+
+    batch.run(commit)

@@ -1,0 +1,32 @@
+"""The tasks participants teach or operate: one module per task, all batched over runs.
+
+Notation: ``state`` and ``obs`` have shape ``(B, n)``, one row per run; ``action`` has shape
+``(B, action_dim)``. Importing :mod:`tasks.gym_adapter` registers every task with Gymnasium under
+the ``coach_study`` namespace.
+"""
+
+from __future__ import annotations
+
+from tasks.base import FeedbackKey, Task, control_period
+from tasks.cartpole import CartPole
+from tasks.mountaincar import MountainCar
+
+TASKS = {
+    "cartpole": lambda **kw: CartPole(**kw),
+    "cartpole-centred": lambda **kw: CartPole(centred=True, **kw),
+    "mountaincar": lambda **kw: MountainCar(**kw),
+}
+
+
+def make_task(name: str, **settings: float) -> Task:
+    """Build a task by name with its protocol settings (``speed``, ``max_steps``).
+
+    >>> make_task("cartpole", speed=5.0).speed
+    5.0
+    """
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; valid tasks are {sorted(TASKS)}")
+    return TASKS[name](**settings)
+
+
+__all__ = ["TASKS", "CartPole", "FeedbackKey", "MountainCar", "Task", "control_period", "make_task"]

@@ -1,0 +1,72 @@
+"""What every task offers the platform.
+
+A task is batched: ``state`` has shape ``(B, n)`` with one row per independent run, and every
+function maps whole batches. A live participant is ``B = 1``; N simulated participants step
+together as one batch. Tasks know nothing of learners, keyboards or databases.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FeedbackKey:
+    """One key of a corrective-feedback key map.
+
+    Attributes
+    ----------
+    key : str
+        pygame key name, as accepted by ``pygame.key.key_code`` (``"left"``, ``"a"``).
+    dimension : int
+        Index of the action dimension the correction moves.
+    sign : int
+        +1 asks for more of that action ("more force"), -1 for less.
+    meaning : str
+        What the participant is told the key means.
+    """
+
+    key: str
+    dimension: int
+    sign: int
+    meaning: str
+
+
+class Task(Protocol):
+    """The interface the runner, the teachers and the participant window rely on."""
+
+    name: str
+    obs_dim: int
+    action_dim: int
+    action_low: np.ndarray  # shape (action_dim,)
+    action_high: np.ndarray  # shape (action_dim,)
+    dt: float  # simulated seconds per control step
+    speed: float  # live pacing: the wall clock runs `speed` control steps per `dt` of display
+    max_steps: int  # an episode is truncated after this many steps
+    feedback_keys: tuple[FeedbackKey, ...]
+
+    def initial_state(self, rng: np.random.Generator, n: int) -> np.ndarray: ...
+
+    def step(self, state: np.ndarray, action: np.ndarray) -> np.ndarray: ...
+
+    def observe(self, state: np.ndarray) -> np.ndarray: ...
+
+    def reward(self, state: np.ndarray, action: np.ndarray, next_state: np.ndarray) -> np.ndarray: ...
+
+    def terminated(self, state: np.ndarray) -> np.ndarray: ...
+
+    def oracle(self, obs: np.ndarray) -> np.ndarray: ...
+
+    def draw(self, surface: Any, state: np.ndarray) -> None: ...
+
+
+def control_period(task: Task) -> float:
+    """Wall-clock seconds between two control steps when the task runs live.
+
+    A speed factor of 5 shows the same simulated second in a fifth of the time, so a human's
+    reaction delay (in wall-clock seconds) spans five times as many control steps.
+    """
+    return task.dt / task.speed
