@@ -27,10 +27,11 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from annotated_types import Gt, MinLen
+from annotated_types import Gt
 from pydantic import BeforeValidator, ConfigDict
 from pydantic.dataclasses import dataclass
 
+from study.credit import DELAY_DENSITIES
 from study.features import RBFGrid
 
 #: Table 3.1's COACH parameters per task; other parameters keep their defaults.
@@ -43,6 +44,8 @@ TABLE_3_1 = {
 
 def per_dimension(value: object) -> object:
     """Let a protocol write ``e = 0.5`` for a one-dimensional action."""
+    if isinstance(value, (list, tuple)) and not value:
+        raise ValueError("e needs one value per action dimension")
     return (value,) if isinstance(value, (int, float)) else value
 
 
@@ -50,7 +53,7 @@ def per_dimension(value: object) -> object:
 class CoachParams:
     """COACH's parameters, as a protocol's ``[conditions.params]`` gives them."""
 
-    e: Annotated[tuple[Annotated[float, Gt(0)], ...], MinLen(1), BeforeValidator(per_dimension)] = (0.5,)
+    e: Annotated[tuple[Annotated[float, Gt(0)], ...], BeforeValidator(per_dimension)] = (0.5,)
     """Error magnitude per action dimension, in action units (Table 3.1)."""
     beta: Annotated[float, Gt(0)] = 0.35
     """Learning rate β of the human-feedback model H (Table 3.1)."""
@@ -60,7 +63,7 @@ class CoachParams:
     """Optional bound on the adaptive rate α (3.2.3)."""
     human_model: Literal["state", "none", "average"] = "state"
     """H as the thesis builds it (``state``), or one of the two ablations of section 3.3.5."""
-    credit: str = "teacher"
+    credit: Literal[("teacher", *DELAY_DENSITIES)] = "teacher"  # type: ignore[valid-type]
     """Delay density of the credit assigner: ``teacher`` matches the paired teacher's delay."""
 
 

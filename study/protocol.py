@@ -19,7 +19,6 @@ from annotated_types import Ge, Gt, Le, MinLen
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from study.coach import TABLE_3_1, CoachParams
-from study.credit import DELAY_DENSITIES
 from study.teacher import TeacherModel
 from tasks import TASKS
 
@@ -110,16 +109,29 @@ class Record(Strict):
 class Claim(Strict):
     text: str
     """The thesis's words."""
-    metric: Literal["criterion_ratio", "first_episode_at_least", "mean_difference"]
-    """criterion_ratio: episodes to criterion of condition / reference; first_episode_at_least:
-    first episode whose mean return reaches threshold; mean_difference: mean return of condition
+    metric: Literal["criterion_episodes", "criterion_ratio", "first_episode_at_least", "mean_difference"]
+    """criterion_episodes: episodes for the condition's mean curve to reach the criterion;
+    criterion_ratio: that number for condition over reference; first_episode_at_least: first
+    episode whose mean return reaches ``threshold``; mean_difference: mean return of condition
     minus reference over the first ``episodes`` episodes."""
     condition: Slug
     reference: Slug | None = None
     threshold: float | None = None
     episodes: Annotated[int, Gt(0)] | None = None
-    thesis_value: float
-    """The thesis's number for this metric."""
+    thesis_value: float | None = None
+    """The thesis's number for this metric, where it gives one."""
+    direction: Literal["higher", "lower"] | None = None
+    """For mean_difference: whether the thesis puts the condition above or below the reference."""
+
+    @model_validator(mode="after")
+    def _complete(self) -> Claim:
+        needs = {"criterion_episodes": ["thesis_value"], "criterion_ratio": ["reference", "thesis_value"],
+                 "first_episode_at_least": ["threshold", "thesis_value"],
+                 "mean_difference": ["reference", "episodes", "direction"]}[self.metric]
+        missing = [name for name in needs if getattr(self, name) is None]
+        if missing:
+            raise ValueError(f"a {self.metric} claim needs {', '.join(missing)}")
+        return self
 
 
 class Analysis(Strict):
@@ -151,17 +163,11 @@ class Protocol(Strict):
     @classmethod
     def _fill_defaults(cls, data: Any) -> Any:
         """Table 3.1 fills a condition's missing parameters; the shared teacher its teacher's."""
-        if not isinstance(data, dict):
+        if not isinstance(data, dict) or not isinstance(data.get("conditions"), list):
             return data
-        task = data.get("task", {}).get("name") if isinstance(data.get("task"), dict) else None
-        teacher = data.get("participants", {}).get("teacher", {}) if isinstance(data.get("participants"), dict) else {}
-        for condition in data.get("conditions", []) if isinstance(data.get("conditions"), list) else []:
-            if isinstance(condition, dict):
-                if isinstance(condition.get("params", {}), dict):
-                    condition["params"] = {**TABLE_3_1.get(task, {}), **condition.get("params", {})}
-                if isinstance(teacher, dict) and isinstance(condition.get("teacher", {}), dict):
-                    condition["teacher"] = {**teacher, **condition.get("teacher", {})}
-        return data
+        params = TABLE_3_1.get(_table(data, "task").get("name"), {})
+        teacher = _table(_table(data, "participants"), "teacher")
+        return {**data, "conditions": [_inherit(c, params, teacher) for c in data["conditions"]]}
 
     @field_validator("conditions")
     @classmethod
@@ -169,10 +175,6 @@ class Protocol(Strict):
         ids = [c.id for c in conditions]
         if len(set(ids)) != len(ids):
             raise ValueError(f"condition ids must be unique, got {ids}")
-        for c in conditions:
-            for name in (c.teacher.delay, c.params.credit):
-                if name not in DELAY_DENSITIES and name != "teacher":
-                    raise ValueError(f"condition {c.id!r}: unknown delay density {name!r}; valid: {sorted(DELAY_DENSITIES)}")
         return conditions
 
     @model_validator(mode="after")
@@ -183,13 +185,29 @@ class Protocol(Strict):
         named = [self.analysis.reference] + [n for c in self.analysis.claims for n in (c.condition, c.reference)]
         for name in named:
             if name is not None and name not in ids:
-                raise ValueError(f"analysis names condition {name!r}, which is not one of {sorted(ids)}")
+                raise ValueError(f"[analysis] names condition {name!r}, which is not one of {sorted(ids)}")
         return self
 
     @property
     def learning_stages(self) -> list[tuple[int, Stage]]:
         """(index, stage) of the stages that run episodes."""
         return [(i, s) for i, s in enumerate(self.stages) if s.episodes is not None]
+
+
+def _table(data: dict, key: str) -> dict:
+    value = data.get(key, {})
+    return value if isinstance(value, dict) else {}
+
+
+def _inherit(condition: Any, params: dict, teacher: dict) -> Any:
+    """A condition with the defaults under what it writes itself (a malformed one is left alone)."""
+    if not isinstance(condition, dict):
+        return condition
+    out = dict(condition)
+    for key, defaults in (("params", params), ("teacher", teacher)):
+        if isinstance(out.get(key, {}), dict):
+            out[key] = {**defaults, **out.get(key, {})}
+    return out
 
 
 class ProtocolError(ValueError):
@@ -215,7 +233,16 @@ def parse(text: str, source: str = "<protocol>") -> Protocol:
     try:
         return Protocol.model_validate(data)
     except ValidationError as err:
-        raise ProtocolError("\n".join(_describe(source, e) for e in err.errors())) from None
+        errors = [e for e in err.errors() if _written_here(data, e["loc"])]
+        raise ProtocolError("\n".join(_describe(source, e) for e in errors)) from None
+
+
+def _written_here(data: dict, loc: tuple) -> bool:
+    """False for an error in a value a condition inherited from ``[participants.teacher]``:
+    it is reported once, where it was written."""
+    if len(loc) < 4 or loc[0] != "conditions" or loc[2] != "teacher":
+        return True
+    return loc[3] in _table(data["conditions"][loc[1]], "teacher")
 
 
 def _describe(source: str, error: dict) -> str:
@@ -225,14 +252,14 @@ def _describe(source: str, error: dict) -> str:
     kind, found = error["type"], error.get("input")
     if kind == "missing":
         return f"{source}: {key}: required key is missing"
-    if kind == "extra_forbidden":
+    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
         valid = _valid_keys(loc[:-1])
         hint = _close(str(loc[-1]), valid)
         return f"{source}: {key}: unknown key{hint}; valid keys here: {', '.join(valid)}"
     if kind == "literal_error":
         choices = error["ctx"]["expected"]
         return f"{source}: {key}: expected one of {choices}, got {found!r}{_close(str(found), _names(choices))}"
-    message = error["msg"].removeprefix("Value error, ")
+    message = error["msg"].removeprefix("Value error, ").replace("Input should be", "expected")
     return f"{source}: {key}: {message}" + ("" if kind == "value_error" else f", got {found!r}")
 
 
@@ -241,7 +268,7 @@ def _key(loc: list) -> str:
     out = ""
     for part in loc:
         out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(top level)"
+    return out or "protocol"
 
 
 def _valid_keys(loc: list) -> list[str]:

@@ -117,8 +117,8 @@ class Store:
         path = Path(path)
         if not path.is_file():
             raise StoreError(f"{path}: no such study file")
-        store = cls(path, _connect(path))
         try:
+            store = cls(path, _connect(path))
             version = store.meta().get("schema_version")
         except sqlite3.DatabaseError as err:
             raise StoreError(f"{path}: not a study file ({err})") from None
@@ -199,7 +199,8 @@ class _Transaction:
         if error is None:
             self.store.db.execute("COMMIT")
             return False
-        self.store.db.execute("ROLLBACK")
+        if self.store.db.in_transaction:  # SQLite may already have rolled back, as on a full disk
+            self.store.db.execute("ROLLBACK")
         if isinstance(error, sqlite3.OperationalError) and "full" in str(error):
             raise StoreError(f"{self.store.path}: the disk is full, could not {self.what}; "
                              "every episode recorded before is intact. Free space and run again with --resume") from error

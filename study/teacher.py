@@ -25,14 +25,16 @@ not depend on which other runs share its batch.
 
 from __future__ import annotations
 
-from typing import Annotated, Callable
+from typing import Annotated, Callable, Literal
 
 import numpy as np
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic import ConfigDict
 from pydantic.dataclasses import dataclass
 
-from study.credit import credits, delay_steps
+from study.credit import DELAY_DENSITIES, credits, delay_steps
+
+DelayName = Literal[tuple(DELAY_DENSITIES)]  # type: ignore[valid-type]
 
 
 @dataclass(frozen=True, config=ConfigDict(extra="forbid", use_attribute_docstrings=True))
@@ -45,7 +47,7 @@ class TeacherModel:
     """ε is multiplied by this after every episode (4.4.1)."""
     mistake_probability: Annotated[float, Ge(0), Lt(1)] = 0.0
     """η: the chance that a correction has the wrong sign (4.8)."""
-    delay: str = "none"
+    delay: DelayName = "none"
     """Reaction delay density, a name from study.credit.DELAY_DENSITIES."""
     min_alternation_s: Annotated[float, Ge(0)] = 0.0
     """Shortest time between opposite corrections on one action dimension, in seconds."""

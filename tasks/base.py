@@ -43,6 +43,8 @@ class Task(Protocol):
     action_dim: int
     action_low: np.ndarray  # shape (action_dim,)
     action_high: np.ndarray  # shape (action_dim,)
+    obs_low: np.ndarray  # shape (obs_dim,)
+    obs_high: np.ndarray  # shape (obs_dim,)
     dt: float  # simulated seconds per control step
     speed: float  # live pacing: the wall clock runs `speed` control steps per `dt` of display
     max_steps: int  # an episode is truncated after this many steps

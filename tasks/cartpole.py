@@ -154,6 +154,16 @@ class CartPole:
     def dt(self) -> float:
         return self.constants.tau
 
+    @property
+    def obs_high(self) -> np.ndarray:
+        """Observation bounds (as Gymnasium's): twice the failure limits, velocities unbounded."""
+        c, big = self.constants, float(np.finfo(np.float32).max)
+        return np.array([2 * c.x_threshold, big, 2 * c.theta_threshold, big])
+
+    @property
+    def obs_low(self) -> np.ndarray:
+        return -self.obs_high
+
     @cached_property
     def gain(self) -> np.ndarray:
         return lqr_gain(self.constants, np.diag(self.lqr_q), self.lqr_r)

@@ -106,6 +106,14 @@ class MountainCar:
         FeedbackKey("right", 0, +1, "more force: push the car more to the right"),
     )
 
+    @property
+    def obs_low(self) -> np.ndarray:
+        return np.array([self.constants.min_position, -self.constants.max_speed])
+
+    @property
+    def obs_high(self) -> np.ndarray:
+        return np.array([self.constants.max_position, self.constants.max_speed])
+
     def initial_state(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return np.stack((rng.uniform(-0.6, -0.4, size=n), np.zeros(n)), axis=1)
 

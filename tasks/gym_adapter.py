@@ -1,0 +1,75 @@
+"""Every task as a Gymnasium environment, registered under the ``coach_study`` namespace.
+
+>>> import gymnasium as gym, tasks.gym_adapter
+>>> env = gym.make("coach_study/CartPole-v0")
+
+The adapter is a thin single-run (B = 1) view of the batched task; an episode is truncated at the
+task's ``max_steps``. ``render_mode="rgb_array"`` draws with the task's pygame view.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from tasks import make_task
+
+ENVIRONMENTS = {
+    "coach_study/CartPole-v0": "cartpole",
+    "coach_study/CartPoleCentred-v0": "cartpole-centred",
+    "coach_study/MountainCar-v0": "mountaincar",
+}
+
+
+class TaskEnv(gym.Env):
+    """A coach-study task for one run, with Gymnasium's API."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, task: str, render_mode: str | None = None, size: tuple[int, int] = (600, 400), **settings: Any):
+        self.task = make_task(task, **settings)
+        self.render_mode = render_mode
+        self.size = size
+        self.metadata = {**self.metadata, "render_fps": round(self.task.speed / self.task.dt)}
+        self.action_space = spaces.Box(self.task.action_low, self.task.action_high, dtype=np.float64)
+        self.observation_space = spaces.Box(self.task.obs_low, self.task.obs_high, dtype=np.float64)
+        self.state: np.ndarray | None = None
+        self.steps = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.state = self.task.initial_state(self.np_random, 1)
+        self.steps = 0
+        return self.task.observe(self.state)[0].copy(), {}
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64).reshape(1, -1)
+        next_state = self.task.step(self.state, action)
+        reward = float(self.task.reward(self.state, action, next_state)[0])
+        self.state = next_state
+        self.steps += 1
+        terminated = bool(self.task.terminated(next_state)[0])
+        truncated = self.steps >= self.task.max_steps
+        return self.task.observe(next_state)[0].copy(), reward, terminated, truncated, {}
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        import pygame
+
+        surface = pygame.Surface(self.size)
+        self.task.draw(surface, self.state[0])
+        return np.transpose(pygame.surfarray.array3d(surface), (1, 0, 2))
+
+
+def register() -> None:
+    """Register every task with Gymnasium (done once, when this module is imported)."""
+    for env_id, task in ENVIRONMENTS.items():
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point=TaskEnv, kwargs={"task": task})
+
+
+register()

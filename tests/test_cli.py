@@ -1,0 +1,54 @@
+"""The command line: what the experimenter sees."""
+
+from pathlib import Path
+
+import pytest
+
+from study.cli import build_parser, main
+
+PROTOCOLS = Path(__file__).parents[1] / "protocols"
+
+
+def test_validate_summarises_a_valid_protocol(capsys):
+    assert main(["validate", str(PROTOCOLS / "ch3-ablation-cartpole.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "valid" in out and "coach-no-h" in out and "80 runs, 4800 episodes planned" in out
+
+
+def test_validate_reports_a_bad_protocol_and_fails(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((PROTOCOLS / "example-quick.toml").read_text().replace('name = "cartpole"', 'name = "pendulum"'))
+    assert main(["validate", str(bad)]) == 1
+    assert f"{bad}: task.name: expected one of" in capsys.readouterr().err
+
+
+def test_simulate_refuses_to_overwrite_and_says_what_to_do(tmp_path, capsys):
+    protocol = tmp_path / "p.toml"
+    protocol.write_text((PROTOCOLS / "example-quick.toml").read_text().replace("episodes = 12", "episodes = 1")
+                        .replace("simulated = 4", "simulated = 1"))
+    args = ["simulate", str(protocol), "--out", str(tmp_path), "--no-progress"]
+    assert main(args) == 0
+    assert main(args) == 1
+    assert "already exists; resume it with --resume" in capsys.readouterr().err
+    assert main(args + ["--overwrite"]) == 0
+    assert "moved the existing study file to" in capsys.readouterr().out
+    assert len(list(tmp_path.glob("example-quick.sqlite.replaced-*"))) == 1
+
+
+def test_report_of_a_missing_study_file(capsys):
+    assert main(["report", "no/such.sqlite"]) == 1
+    assert "no such study file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["validate", "simulate", "report", "demo"])
+def test_every_command_has_help_with_an_example(command, capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([command, "--help"])
+    out = capsys.readouterr().out
+    assert "usage: study" in out and ("example" in out or command == "demo")
+
+
+def test_participants_must_be_positive(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["simulate", "p.toml", "--participants", "0"])
+    assert "expected a positive number" in capsys.readouterr().err

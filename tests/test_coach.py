@@ -1,0 +1,161 @@
+"""COACH's updates worked out by hand, its ablations, and learning on the tasks."""
+
+import numpy as np
+import pytest
+
+from study.coach import Coach, CoachParams
+from study.credit import credits
+from study.features import DEFAULT_GRIDS, RBFGrid
+from study.teacher import CorrectiveTeacher, TeacherModel
+from tasks import control_period, make_task
+
+
+class OneHot:
+    """Features that are the observation itself: a state s_a is one feature, as in Figure 3.2."""
+
+    def __init__(self, n):
+        self.n_features = n
+
+    def __call__(self, obs):
+        return obs
+
+
+def coach(n_features=2, runs=1, weights=(1.0,), **params):
+    return Coach(CoachParams(**params), OneHot(n_features), np.array(weights), runs)
+
+
+def test_full_coach_update_by_hand():
+    learner = coach(e=(0.5,), beta=0.35, bias=0.5)
+    f = np.array([[0.6, 0.4]])
+    assert learner.act(f)[0, 0] == 0.0
+    learner.learn(np.array([[1.0]]))
+    # v = 0.35 (1 - 0) f; H = v·f = 0.35 · 0.52 = 0.182; α = 0.182 + 0.5; Δw = α · 0.5 · f.
+    h_after = 0.35 * (0.6**2 + 0.4**2)
+    np.testing.assert_allclose(learner.v[0, 0], 0.35 * f[0])
+    np.testing.assert_allclose(learner.w[0, 0], (h_after + 0.5) * 0.5 * f[0])
+    # A second, opposite correction: H's error is -1 - H.
+    learner.act(f)
+    learner.learn(np.array([[-1.0]]))
+    v1 = 0.35 * f[0]
+    v2 = v1 + 0.35 * (-1 - v1 @ f[0]) * f[0]
+    w2 = (h_after + 0.5) * 0.5 * f[0] + (abs(v2 @ f[0]) + 0.5) * 0.5 * -1 * f[0]
+    np.testing.assert_allclose(learner.w[0, 0], w2)
+
+
+def test_basic_coach_is_algorithm_3_1():
+    learner = coach(e=(2.0,), bias=0.3, human_model="none", credit="none")
+    f = np.array([[1.0, 0.0]])
+    learner.act(f)
+    learner.learn(np.array([[-1.0]]))
+    np.testing.assert_allclose(learner.w[0, 0], [-0.3 * 2.0, 0.0])  # Δw = α · h·e · f
+    assert not learner.v.any()
+
+
+def test_alpha_max_bounds_the_rate():
+    learner = coach(e=(1.0,), beta=1.0, bias=0.5, alpha_max=0.6)
+    learner.act(np.array([[1.0, 0.0]]))
+    learner.learn(np.array([[1.0]]))  # H = 1 after the update, α = min(1.5, 0.6)
+    np.testing.assert_allclose(learner.w[0, 0, 0], 0.6)
+
+
+def steps_to_reach(learner, target):
+    s = np.array([[1.0, 0.0]])
+    for step in range(1, 100):
+        learner.act(s)
+        learner.learn(np.array([[1.0]]))
+        if learner.act(s)[0, 0] >= target:
+            return step
+    return None
+
+
+def test_figure_3_2_adaptive_rate_reaches_the_target_in_fewer_steps():
+    adaptive = steps_to_reach(coach(e=(1.0,), beta=0.35, bias=0.5), 6.0)
+    constant = steps_to_reach(coach(e=(1.0,), beta=0.35, bias=0.5, human_model="none"), 6.0)
+    assert constant == 12  # 0.5 per step
+    assert adaptive < constant - 3
+
+
+def test_averaged_h_is_the_same_in_every_state():
+    learner = coach(e=(1.0,), beta=0.5, bias=0.1, human_model="average")
+    learner.act(np.array([[1.0, 0.0]]))
+    learner.learn(np.array([[1.0]]))  # H̄ = 0.5 after one correction in state 0
+    learner.act(np.array([[0.0, 1.0]]))
+    learner.learn(np.array([[1.0]]))  # state 1 already gets α = |0.75| + 0.1
+    np.testing.assert_allclose(learner.w[0, 0], [0.6, 0.85])
+
+
+def test_credit_goes_to_the_features_of_earlier_steps():
+    learner = coach(n_features=3, weights=(0.0, 0.25, 0.75), e=(1.0,), human_model="none", bias=1.0)
+    for f in np.eye(3):
+        learner.act(f[None, :])
+    learner.learn(np.array([[1.0]]))  # now at step 3: 0.25 to step 2, 0.75 to step 1
+    np.testing.assert_allclose(learner.w[0, 0], [0.75, 0.25, 0.0])
+
+
+def test_credit_does_not_cross_an_episode_boundary():
+    learner = coach(n_features=2, weights=(0.5, 0.5), e=(1.0,), human_model="none", bias=1.0)
+    learner.act(np.array([[1.0, 0.0]]))
+    learner.start_episode(0)
+    learner.act(np.array([[0.0, 1.0]]))
+    learner.learn(np.array([[1.0]]))
+    np.testing.assert_allclose(learner.w[0, 0], [0.0, 0.5])
+
+
+def test_multidimensional_corrections_move_only_their_dimension():
+    learner = coach(e=(0.5, 2.0), human_model="none", bias=1.0)
+    f = np.array([[1.0, 0.0]])
+    learner.act(f)
+    learner.learn(np.array([[0.0, -1.0]]))
+    np.testing.assert_allclose(learner.act(f), [[0.0, -2.0]])
+    learner.learn(np.array([[1.0, 1.0]]))
+    np.testing.assert_allclose(learner.act(f), [[0.5, 0.0]])
+
+
+def test_runs_in_a_batch_learn_independently_and_snapshots_restore_exactly():
+    learner = coach(runs=2, e=(1.0,))
+    learner.act(np.array([[1.0, 0.0], [0.0, 1.0]]))
+    learner.learn(np.array([[1.0], [0.0]]))
+    assert learner.w[1].sum() == 0 and learner.v[1].sum() == 0
+    fresh = coach(runs=2, e=(1.0,))
+    fresh.restore(1, learner.snapshot(0))
+    np.testing.assert_array_equal(fresh.w[1], learner.w[0])
+    np.testing.assert_array_equal(fresh.v[1], learner.v[0])
+
+
+def teach(task_name, episodes, runs=4, human_model="state", max_steps=None, delay="none"):
+    """Mean return per episode of COACH taught by the thesis's simulated teacher."""
+    task = make_task(task_name, **({"max_steps": max_steps} if max_steps else {}))
+    period = control_period(task)
+    learner = Coach(CoachParams(human_model=human_model), DEFAULT_GRIDS[task_name], credits(delay, period), runs)
+    teacher = CorrectiveTeacher(TeacherModel(delay=delay), task.oracle, task.obs_dim, task.action_dim, runs,
+                                period, task.max_steps)
+    rngs = [np.random.default_rng([5, r]) for r in range(runs)]
+    returns = np.zeros((runs, episodes))
+    for episode in range(episodes):
+        state = np.concatenate([task.initial_state(rng, 1) for rng in rngs])
+        for r, rng in enumerate(rngs):
+            teacher.start_episode(r, rng, episode)
+            learner.start_episode(r)
+        alive = np.ones(runs, dtype=bool)
+        for _ in range(task.max_steps):
+            action = learner.act(state)
+            learner.learn(teacher.feedback(state, action) * alive[:, None])
+            next_state = task.step(state, action)
+            returns[:, episode] += alive * task.reward(state, action, next_state)
+            alive &= ~task.terminated(next_state)
+            state = next_state
+            if not alive.any():
+                break
+    return returns.mean(axis=0)
+
+
+def test_coach_learns_to_balance_the_cartpole():
+    curve = teach("cartpole", episodes=25, max_steps=1000)
+    assert curve[:3].mean() < 200  # it starts knowing nothing
+    assert curve[-3:].mean() >= 900
+
+
+def test_coach_learns_mountain_car():
+    curve = teach("mountaincar", episodes=8)
+    # The oracle itself needs about 80 steps; P = 0 would never leave the valley (-1000).
+    assert curve[-3:].mean() > -120

@@ -1,0 +1,68 @@
+"""RBF features and the credit assigner, checked against values worked out by hand."""
+
+import numpy as np
+import pytest
+
+from study.credit import credits, delay_steps
+from study.features import DEFAULT_GRIDS, RBFGrid
+
+
+def test_default_grids_have_the_thesis_sizes():
+    assert DEFAULT_GRIDS["cartpole"].n_features == 256
+    assert DEFAULT_GRIDS["mountaincar"].n_features == 100
+
+
+def test_memberships_by_hand():
+    grid = RBFGrid((np.array([0.0, 1.0]), np.array([0.0, 2.0, 4.0])))
+    f = grid(np.array([[0.0, 2.0]]))[0]
+    # Dimension 0 at its first centre, σ = 1: memberships ∝ (1, e^-1/2).
+    m0 = np.array([1.0, np.exp(-0.5)]) / (1 + np.exp(-0.5))
+    # Dimension 1 at its middle centre, σ = 2: ∝ (e^-1/2, 1, e^-1/2).
+    m1 = np.array([np.exp(-0.5), 1.0, np.exp(-0.5)]) / (1 + 2 * np.exp(-0.5))
+    np.testing.assert_allclose(f, np.outer(m0, m1).ravel())
+
+
+def test_features_sum_to_one_and_stay_finite_far_outside_the_grid():
+    obs = np.array([[0.0, 0.0, 0.0, 0.0], [2.4, 50.0, -0.2, -300.0], [1e6, -1e6, 1e6, -1e6]])
+    f = DEFAULT_GRIDS["cartpole"](obs)
+    assert np.isfinite(f).all()
+    np.testing.assert_allclose(f.sum(axis=1), 1.0)
+    assert f[2].max() == pytest.approx(1.0)  # far away, all weight on the nearest corner
+
+
+@pytest.mark.parametrize("delay", ["tamer-uniform", "tamer-gamma"])
+@pytest.mark.parametrize("period", [0.02, 0.004, 1 / 30])
+def test_credits_over_the_window_sum_to_about_one(delay, period):
+    assert credits(delay, period).sum() == pytest.approx(1.0, abs=2e-3)
+
+
+def test_uniform_credits_by_hand():
+    # U(0.2, 0.6) s at T = 0.02 s: steps 10..29 back, each 0.02/0.4 = 0.05.
+    c = credits("tamer-uniform", 0.02)
+    assert np.flatnonzero(c).tolist() == list(range(10, 30))
+    np.testing.assert_allclose(c[10:30], 0.05)
+
+
+@pytest.mark.parametrize("delay", ["tamer-uniform", "tamer-gamma"])
+def test_window_in_steps_grows_with_the_step_rate(delay):
+    one = np.count_nonzero(credits(delay, 0.02))
+    five = np.count_nonzero(credits(delay, 0.02 / 5))
+    assert five == pytest.approx(5 * one, rel=0.02)
+
+
+def test_no_delay_credits_the_current_step():
+    assert credits("none", 0.02).tolist() == [1.0]
+    assert delay_steps("none", 0.02, np.array([0.3, 0.9])).tolist() == [0, 0]
+
+
+def test_sampled_delays_follow_the_credits():
+    period = 0.02
+    c = credits("tamer-gamma", period)
+    d = delay_steps("tamer-gamma", period, np.random.default_rng(0).random(200_000))
+    frequencies = np.bincount(d, minlength=len(c)) / len(d)
+    np.testing.assert_allclose(frequencies, c, atol=3e-3)
+
+
+def test_unknown_delay_lists_the_valid_names():
+    with pytest.raises(ValueError, match="tamer-uniform"):
+        credits("tamer", 0.02)

@@ -1,0 +1,129 @@
+"""Protocol files: the shipped ones are valid; each kind of bad file gets one clear message."""
+
+from pathlib import Path
+
+import pytest
+
+from study.plan import build_plan, condition_order, williams_rows
+from study.protocol import ProtocolError, load, parse
+
+PROTOCOLS = sorted(Path(__file__).parents[1].joinpath("protocols").glob("*.toml"))
+QUICK = Path(__file__).parents[1] / "protocols" / "example-quick.toml"
+
+
+@pytest.mark.parametrize("path", PROTOCOLS, ids=lambda p: p.name)
+def test_shipped_protocols_are_valid(path):
+    protocol, text = load(path)
+    assert build_plan(protocol)
+
+
+def test_the_expected_protocols_ship():
+    names = {p.name for p in PROTOCOLS}
+    assert {"ch3-ablation-cartpole.toml", "ch3-mountaincar-coach.toml", "example-quick.toml"} <= names
+
+
+def problem(old, new):
+    """The single error message for the quick protocol with ``old`` replaced by ``new``."""
+    text = QUICK.read_text()
+    assert old in text
+    with pytest.raises(ProtocolError) as caught:
+        parse(text.replace(old, new, 1), "bad.toml")
+    lines = str(caught.value).splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+def test_missing_key():
+    assert problem("seed = 2024\n", "") == "bad.toml: study.seed: required key is missing"
+
+
+def test_wrong_type():
+    message = problem("seed = 2024", 'seed = "abc"')
+    assert message.startswith("bad.toml: study.seed: expected a valid integer") and message.endswith("got 'abc'")
+
+
+def test_unknown_task_names_the_valid_ones():
+    message = problem('name = "cartpole"', 'name = "cartpol"')
+    assert message == ("bad.toml: task.name: expected one of 'cartpole', 'cartpole-centred' or 'mountaincar', "
+                       "got 'cartpol' (did you mean 'cartpole'?)")
+
+
+def test_unknown_learner_names_the_valid_ones():
+    message = problem('learner = "coach"', 'learner = "tamr"')
+    assert message == "bad.toml: conditions[0].learner: expected one of 'coach', got 'tamr'"
+
+
+def test_value_out_of_range():
+    message = problem("feedback_probability = 0.5", "feedback_probability = 1.5")
+    assert message == "bad.toml: participants.teacher.feedback_probability: expected less than or equal to 1, got 1.5"
+
+
+def test_toml_syntax_error_gives_the_line():
+    message = problem("[task]", "[task")
+    assert message.startswith("bad.toml: TOML syntax error:") and "line" in message
+
+
+def test_misspelt_key_suggests_the_right_one():
+    message = problem("max_steps = 1000", "max_step = 1000")
+    assert message == "bad.toml: task.max_step: unknown key (did you mean 'max_steps'?); valid keys here: max_steps, name, speed"
+
+
+def test_unknown_parameter_of_a_learner():
+    message = problem('params = { human_model = "none" }', 'params = { human_modle = "none" }')
+    assert "conditions[1].params.human_modle: unknown key (did you mean 'human_model'?)" in message
+
+
+def test_duplicate_condition_ids():
+    assert "condition ids must be unique" in problem('id = "coach-no-h"', 'id = "coach"')
+
+
+def test_learning_stage_without_episodes():
+    assert "a teaching stage needs 'episodes'" in problem("episodes = 12\n", "")
+
+
+def test_claim_about_an_unknown_condition():
+    assert "names condition 'coach-nope'" in problem('condition = "coach-no-h"', 'condition = "coach-nope"')
+
+
+def test_unreadable_file(tmp_path):
+    with pytest.raises(ProtocolError, match="cannot read"):
+        load(tmp_path / "missing.toml")
+
+
+def test_table_3_1_fills_the_parameters():
+    protocol, _ = load(QUICK)
+    assert protocol.conditions[0].params.e == (0.5,) and protocol.conditions[0].params.beta == 0.35
+
+
+def test_conditions_inherit_the_shared_teacher_and_may_override_it():
+    text = QUICK.read_text().replace('params = { human_model = "none" }', 'teacher = { delay = "tamer-uniform" }')
+    protocol = parse(text)
+    assert protocol.conditions[0].teacher.delay == "none"
+    assert protocol.conditions[1].teacher.delay == "tamer-uniform"
+    assert protocol.conditions[1].teacher.feedback_probability == 0.5
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
+def test_williams_design_is_balanced(n):
+    rows = williams_rows(n)
+    for position in range(n):  # every condition equally often in every position
+        assert sorted(row[position] for row in rows) == sorted(list(range(n)) * (len(rows) // n))
+    follows = {}
+    for row in rows:  # every condition directly after every other equally often
+        for a, b in zip(row, row[1:]):
+            follows[a, b] = follows.get((a, b), 0) + 1
+    assert len(follows) == n * (n - 1) and len(set(follows.values())) == 1
+
+
+def test_participants_cycle_through_the_latin_square():
+    protocol, _ = load(QUICK)
+    orders = [condition_order(protocol, p) for p in range(6)]
+    assert orders[0] == [0, 1, 2] and orders[0] != orders[1] and len({tuple(o) for o in orders}) == 6
+
+
+def test_seeds_do_not_depend_on_the_number_of_participants():
+    protocol, _ = load(QUICK)
+    few = {j.spawn_key: j.generator().random() for j in build_plan(protocol, 2)}
+    many = {j.spawn_key: j.generator().random() for j in build_plan(protocol, 5)}
+    assert all(many[k] == v for k, v in few.items())
+    assert len(set(many.values())) == len(many)

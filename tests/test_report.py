@@ -1,0 +1,112 @@
+"""Statistics checked by hand, and the report built from a recorded study."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reports import stats
+from reports.build import build_report
+from study.protocol import parse
+from study.runner import simulate
+
+
+def frame(curves):
+    """A long episode table from {condition: [[run 1 returns], [run 2 returns], ...]}."""
+    rows = [{"participant": f"sub-{r}", "run": 0, "condition": c, "episode": e + 1, "episode_return": v}
+            for c, runs in curves.items() for r, returns in enumerate(runs) for e, v in enumerate(returns)]
+    return pd.DataFrame(rows)
+
+
+def test_learning_curve_mean_and_interval():
+    df = frame({"a": [[0, 10, 20], [10, 30, 20]]})
+    curves = stats.learning_curves(df, n_boot=500)
+    np.testing.assert_allclose(curves["mean"], [5, 20, 20])
+    assert (curves["low"] <= curves["mean"]).all() and (curves["mean"] <= curves["high"]).all()
+    # With two runs a resample is one of (0, 0), (0, 10), (10, 10): the interval spans [0, 10].
+    assert curves["low"].iloc[0] == 0 and curves["high"].iloc[0] == 10
+    assert curves["low"].iloc[2] == curves["high"].iloc[2] == 20
+
+
+def test_episodes_to_criterion_by_hand():
+    # Final value of "a" = mean of the last 2 episodes of its mean curve = 100; criterion 95.
+    df = frame({"a": [[0, 50, 96, 100, 100], [0, 0, 0, 100, 100]], "b": [[0, 0, 0, 0, 100], [0, 0, 0, 0, 90]]})
+    per_run = stats.episodes_to_criterion(df, 0.95, 2)
+    a = per_run[per_run["condition"] == "a"]
+    assert a["episode"].tolist() == [3, 4] and not a["censored"].any()
+    b = per_run[per_run["condition"] == "b"]  # final 47.5, criterion 45.1: both reach it at episode 5
+    assert b["episode"].tolist() == [5, 5]
+    summary = stats.criterion_summary(df, 0.95, 2, reference="a", n_boot=200).set_index("condition")
+    assert summary.loc["a", "episodes"] == 4  # the mean curve 0, 25, 48, 100, 100 reaches 95 at 4
+    assert summary.loc["b", "ratio"] == pytest.approx(5 / 4)
+
+
+def test_runs_that_never_reach_the_criterion_are_censored_not_dropped():
+    df = frame({"a": [[0, 100, 100, 100], [0, 0, 0, 0], [0, 100, 100, 100]]})
+    per_run = stats.episodes_to_criterion(df, 0.95, 2)
+    assert per_run["censored"].tolist() == [False, True, False]
+    assert per_run["episode"].tolist() == [2, 4, 2]  # censored at its last episode
+    summary = stats.criterion_summary(df, 0.95, 2, reference=None, n_boot=100)
+    assert summary["censored"].item() == 1 and summary["km_median"].item() == 2
+
+
+def test_relative_difference_is_normalised_by_the_scale():
+    curves = pd.DataFrame({"condition": ["a", "a", "b", "b"], "episode": [1, 2, 1, 2], "mean": [100, 5000, 600, 4000]})
+    diff = stats.relative_difference(curves, "a", 5000)
+    assert diff["condition"].unique().tolist() == ["b"]
+    np.testing.assert_allclose(diff["difference"], [10.0, -20.0])
+
+
+QUICK = (Path(__file__).parents[1] / "protocols" / "example-quick.toml").read_text()
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    text = QUICK.replace("episodes = 12", "episodes = 8").replace("simulated = 4", "simulated = 2")
+    path = simulate(parse(text), text, "example-quick.toml", out, progress=False)
+    return build_report(path).read_text()
+
+
+def test_report_embeds_its_figures(report):
+    images = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,', report)
+    assert images == ["learning curves", "episodes to criterion per run", "relative difference"]
+
+
+def test_report_has_the_claims_beside_our_numbers(report):
+    claims = report[report.index("claims beside this study"):report.index("<h2>Parameters")]
+    assert claims.count("<tr>") == 1 + 2
+    assert "COACH without H takes 20% longer" in claims
+    assert re.search(r"(agrees|disagrees|not measurable)", claims)
+
+
+def test_report_has_parameters_and_provenance(report):
+    assert "Gaussian RBF grid 4 × 4 × 4 × 4 = 256" in report
+    assert "protocol_sha256" in report and "numpy_version" in report and "git_commit" in report
+    for condition in ("COACH without H", "COACH with averaged H"):
+        assert f"<td>{condition}</td>" in report
+
+
+def test_report_of_an_incomplete_study_says_so(tmp_path):
+    text = QUICK.replace("simulated = 4", "simulated = 1").replace("episodes = 12", "episodes = 3")
+    path = simulate(parse(text), text, "q.toml", tmp_path, progress=False)
+    import sqlite3
+
+    db = sqlite3.connect(path)
+    db.execute("DELETE FROM episodes WHERE episode = 2")
+    db.commit()
+    db.close()
+    page = build_report(path).read_text()
+    assert "This study is incomplete" in page and "--resume" in page
+
+
+def test_demo_prints_where_the_report_is(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "study.cli", "demo", "--out", str(tmp_path)], capture_output=True,
+                          text=True, check=True, cwd=tmp_path,
+                          env={"PYTHONPATH": str(Path(__file__).parents[1]), "PATH": "/usr/bin:/bin"})
+    last = done.stdout.strip().splitlines()[-1]
+    assert last.startswith("report: ") and Path(last.removeprefix("report: ")).is_file()

@@ -1,0 +1,164 @@
+"""The runner and the study file: repeatability, batch independence, crash safety, resume."""
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from study.plan import build_plan
+from study.protocol import parse
+from study.runner import Batch, set_aside, simulate
+from study.store import EpisodeRecord, Store, StoreError
+
+QUICK = (Path(__file__).parents[1] / "protocols" / "example-quick.toml").read_text()
+
+
+def small(episodes=6, participants=2, max_steps=300, **replace):
+    text = (QUICK.replace("episodes = 12", f"episodes = {episodes}")
+            .replace("simulated = 4", f"simulated = {participants}").replace("max_steps = 1000", f"max_steps = {max_steps}"))
+    for old, new in replace.items():
+        text = text.replace(old, new)
+    return text
+
+
+def run(text, out, **kwargs):
+    path = simulate(parse(text), text, "test.toml", out, progress=False, **kwargs)
+    store = Store.open(path)
+    try:
+        return store.episodes(), store
+    finally:
+        store.close()
+
+
+def test_same_protocol_and_seed_give_identical_episode_tables(tmp_path):
+    first, _ = run(small(), tmp_path / "a")
+    second, _ = run(small(), tmp_path / "b")
+    assert len(first) == 2 * 3 * 2 * 6
+    assert first.equals(second)
+
+
+def test_another_seed_gives_other_numbers(tmp_path):
+    first, _ = run(small(), tmp_path / "a")
+    other, _ = run(small().replace("seed = 2024", "seed = 2025"), tmp_path / "b")
+    assert not first["episode_return"].equals(other["episode_return"])
+
+
+def test_a_run_gives_the_same_numbers_alone_or_in_a_batch():
+    protocol = parse(small())
+    jobs = [j for j in build_plan(protocol) if j.condition == "coach"]
+    records = {}
+
+    def collect(batch_jobs):
+        out = []
+        Batch(protocol, batch_jobs, list(range(len(batch_jobs)))).run(out.extend)
+        return out
+
+    together = collect(jobs)
+    alone = collect(jobs[2:3])
+    mine = [r for r in together if r.run_id == 2]
+    assert [(r.episode, r.episode_return, r.corrections) for r in mine] == \
+           [(r.episode, r.episode_return, r.corrections) for r in alone]
+    np.testing.assert_array_equal(mine[-1].state["learner.w"], alone[-1].state["learner.w"])
+
+
+def test_every_episode_has_a_trace_and_a_snapshot(tmp_path):
+    episodes, store = run(small(), tmp_path)
+    store = Store.open(store.path)
+    trace = store.trace(1, 0)
+    length = episodes["length"].iloc[0]
+    assert trace["obs"].shape == (length, 4) and trace["h"].shape == (length, 1)
+    assert int((trace["h"] != 0).any(axis=1).sum()) == episodes["corrections"].iloc[0]
+    assert store.db.execute("SELECT COUNT(*) FROM snapshots").fetchone()[0] == len(episodes)
+    meta = store.meta()
+    assert meta["study_seed"] == "2024" and len(meta["protocol_sha256"]) == 64 and meta["protocol_text"] == small()
+    store.close()
+
+
+def test_an_existing_study_file_is_never_overwritten(tmp_path):
+    run(small(), tmp_path)
+    with pytest.raises(StoreError, match="already exists"):
+        run(small(), tmp_path)
+    moved = set_aside(tmp_path / "example-quick.sqlite")
+    assert moved.exists() and not (tmp_path / "example-quick.sqlite").exists()
+
+
+def test_resume_refuses_a_changed_protocol(tmp_path):
+    run(small(), tmp_path)
+    with pytest.raises(StoreError, match="different protocol"):
+        run(small(episodes=7), tmp_path, resume=True)
+
+
+def test_resume_refuses_another_number_of_participants(tmp_path):
+    run(small(), tmp_path)
+    with pytest.raises(StoreError, match="participants"):
+        run(small(), tmp_path, resume=True, participants=3)
+
+
+def record(run_id, episode):
+    return EpisodeRecord(run_id, episode, 1.0, 1, 0, True, None, 0, {"x": np.zeros(1)}, {"g": 1})
+
+
+def test_a_full_disk_gets_a_clear_message_and_keeps_what_was_recorded(tmp_path):
+    store = Store.create(tmp_path / "s.sqlite", {"participants": "1"})
+    store.db.execute("INSERT INTO runs VALUES (1, 'sub-01', 'c', 0, 'teaching', 0, 0, 9, '[0]')")
+    store.commit([record(1, 0)])
+    pages = store.db.execute("PRAGMA page_count").fetchone()[0]
+    store.db.execute(f"PRAGMA max_page_count = {pages}")  # the database cannot grow: as a full disk
+    big = record(1, 1)
+    big.state = {"x": np.random.default_rng(0).random(100_000)}
+    with pytest.raises(StoreError, match="disk is full.*intact"):
+        store.commit([big])
+    assert store.episodes_done() == {1: 1}
+    store.close()
+
+
+def test_a_file_that_is_not_a_study_is_refused(tmp_path):
+    path = tmp_path / "x.sqlite"
+    path.write_text("not a database")
+    with pytest.raises(StoreError, match="not a study file"):
+        Store.open(path)
+
+
+def episode_table(path):
+    db = sqlite3.connect(path)
+    rows = db.execute("SELECT * FROM episodes ORDER BY run_id, episode").fetchall()
+    snapshots = db.execute("SELECT run_id, episode, state, generator FROM snapshots ORDER BY run_id, episode").fetchall()
+    db.close()
+    return rows, snapshots
+
+
+def test_sigkill_then_resume_gives_the_records_of_an_uninterrupted_run(tmp_path):
+    text = small(episodes=25, participants=3, max_steps=1000)
+    protocol_file = tmp_path / "p.toml"
+    protocol_file.write_text(text)
+    command = [sys.executable, "-m", "study.cli", "simulate", str(protocol_file), "--no-progress"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    killed = tmp_path / "killed"
+    process = subprocess.Popen(command + ["--out", str(killed)], env=env)
+    study = killed / "example-quick.sqlite"
+    planned = 3 * 3 * 2 * 25
+    committed = 0
+    deadline = time.monotonic() + 120
+    while committed < planned // 4 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+        if study.exists():
+            try:
+                committed = sqlite3.connect(study).execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+            except sqlite3.Error:
+                pass
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    partial, _ = episode_table(study)
+    assert 0 < len(partial) < planned, "the kill must land in the middle of the run"
+    subprocess.run(command + ["--out", str(killed), "--resume"], env=env, check=True)
+    subprocess.run(command + ["--out", str(tmp_path / "whole")], env=env, check=True)
+    resumed, whole = episode_table(study), episode_table(tmp_path / "whole" / "example-quick.sqlite")
+    assert len(whole[0]) == planned
+    assert resumed == whole
+    assert set(partial) <= set(resumed[0])  # nothing committed before the kill was lost or changed

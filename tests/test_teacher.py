@@ -1,0 +1,94 @@
+"""The simulated corrective teacher: (3.18), (4.7), (4.8), delays, alternation and satisfaction."""
+
+import numpy as np
+import pytest
+
+from study.teacher import CorrectiveTeacher, TeacherModel
+
+
+def oracle(obs):
+    return obs[:, :1]  # P_T(s) = s_0: easy to reason about
+
+
+def teacher(runs=1, period=0.02, max_steps=1000, **model):
+    return CorrectiveTeacher(TeacherModel(**model), oracle, 1, 1, runs, period, max_steps)
+
+
+def run_episode(t, rng, episode, obs, actions):
+    t.start_episode(0, rng, episode)
+    return np.array([t.feedback(o[None, :], a[None, :])[0, 0] for o, a in zip(obs, actions)])
+
+
+def test_always_attentive_teacher_gives_the_sign_of_the_error():
+    t = teacher(feedback_probability=1.0)
+    t.start_episode(0, np.random.default_rng(0), 0)
+    obs = np.array([[0.5], [0.5], [-0.2]])
+    actions = np.array([[0.1], [0.9], [-0.2]])
+    assert [t.feedback(o[None], a[None])[0, 0] for o, a in zip(obs, actions)] == [1.0, -1.0, 0.0]
+
+
+def test_feedback_probability_starts_at_epsilon_and_decays_by_episode():
+    t = teacher(max_steps=20_000)
+    rng = np.random.default_rng(1)
+    obs, actions = np.ones((20_000, 1)), np.zeros((20_000, 1))
+    given = [np.mean(run_episode(t, rng, k, obs, actions) != 0) for k in (0, 10)]
+    assert given[0] == pytest.approx(0.5, abs=0.01)
+    assert given[1] == pytest.approx(0.5 * 0.95**10, abs=0.01)
+
+
+def test_mistakes_flip_the_sign_with_probability_eta():
+    t = teacher(feedback_probability=1.0, mistake_probability=0.2, max_steps=20_000)
+    h = run_episode(t, np.random.default_rng(2), 0, np.ones((20_000, 1)), np.zeros((20_000, 1)))
+    assert np.mean(h == -1) == pytest.approx(0.2, abs=0.01)
+
+
+def test_a_delayed_teacher_judges_the_state_it_saw_earlier():
+    # U(0.2, 0.6) s at 0.02 s per step: the judged step is 10 to 29 steps back.
+    t = teacher(feedback_probability=1.0, delay="tamer-uniform", max_steps=200)
+    steps = 200
+    obs = np.zeros((steps, 1))
+    obs[50] = 1.0  # only step 50 deserves "more"
+    h = run_episode(t, np.random.default_rng(3), 0, obs, np.zeros((steps, 1)))
+    assert set(np.flatnonzero(h)) <= set(range(60, 80))
+    assert np.count_nonzero(h) > 0
+
+
+def test_delay_is_in_wall_clock_seconds():
+    slow = teacher(delay="tamer-uniform", period=0.02)
+    fast = teacher(delay="tamer-uniform", period=0.004)
+    assert fast.seen_obs.shape[1] == 5 * slow.seen_obs.shape[1]
+
+
+def test_alternation_cap_drops_quick_reversals():
+    t = teacher(feedback_probability=1.0, min_alternation_s=0.1, period=0.02)
+    obs = np.zeros((12, 1))
+    actions = np.array([[-1], [1], [1], [1], [1], [1], [-1], [-1], [-1], [-1], [-1], [1]], dtype=float)
+    h = run_episode(t, np.random.default_rng(4), 0, obs, actions)
+    # A reversal is allowed 0.1 s (5 steps) after the last correction of the other sign.
+    assert h.tolist() == [1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 1, 0]
+
+
+def test_satisfied_teacher_stops_for_good():
+    t = teacher(feedback_probability=1.0, satisfied_return=100.0, satisfied_episodes=2)
+    rng = np.random.default_rng(5)
+    for episode_return in (150, 50, 150, 150):
+        t.start_episode(0, rng, 0)
+        assert t.feedback(np.ones((1, 1)), np.zeros((1, 1)))[0, 0] == 1
+        t.end_episode(0, episode_return)
+    t.end_episode(0, 0.0)  # a bad episode later does not bring it back
+    t.start_episode(0, rng, 0)
+    assert t.feedback(np.ones((1, 1)), np.zeros((1, 1)))[0, 0] == 0
+
+
+def test_a_run_gets_the_same_feedback_alone_or_in_a_batch():
+    steps = 300
+    rng_obs = np.random.default_rng(6)
+    obs, actions = rng_obs.normal(size=(3, steps, 1)), rng_obs.normal(size=(3, steps, 1))
+    batch = teacher(runs=3, delay="tamer-gamma", mistake_probability=0.1)
+    for r in range(3):
+        batch.start_episode(r, np.random.default_rng([7, r]), 0)
+    together = np.stack([batch.feedback(obs[:, i], actions[:, i])[:, 0] for i in range(steps)], axis=1)
+    alone = teacher(delay="tamer-gamma", mistake_probability=0.1)
+    alone.start_episode(0, np.random.default_rng([7, 2]), 0)
+    single = [alone.feedback(obs[2:, i], actions[2:, i])[0, 0] for i in range(steps)]
+    np.testing.assert_array_equal(together[2], single)
