@@ -18,6 +18,7 @@ from study.store import Store
 TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"), autoescape=True,
                                undefined=jinja2.StrictUndefined)
 ROWS_HIDDEN = {"protocol_text"}
+CONVERGED = 0.5  # a final return below this fraction of the best condition's is flagged
 
 
 def parameter_rows(protocol: Protocol) -> list[dict]:
@@ -84,6 +85,9 @@ def results(protocol: Protocol, recorded: pd.DataFrame, labels: dict[str, str]) 
     summary = stats.criterion_summary(recorded, a.criterion, a.final_window, reference, seed=seed)
     corrections = recorded.groupby("condition", observed=True)["corrections"].mean()
     summary["corrections"] = summary["condition"].map(corrections)
+    # The criterion is relative to each condition's own final return, which says little about a
+    # condition that never learned; such rows are flagged.
+    summary["converged"] = summary["final"] >= CONVERGED * summary["final"].max()
     out = {"summary": summary.to_dict("records"), "reference": reference,
            "claims": [evaluate(c, curves, summary) for c in a.claims],
            "curves_png": figures.learning_curves(curves, labels, "return per episode", protocol.study.title),

@@ -20,6 +20,14 @@ def colour(labels: dict[str, str], condition: str) -> str:
     return PALETTE[list(labels).index(condition) % len(PALETTE)]
 
 
+def _in_order(df: pd.DataFrame, labels: dict[str, str]):
+    """(condition, rows) in the protocol's order of conditions."""
+    for condition in labels:
+        rows = df[df["condition"] == condition]
+        if not rows.empty:
+            yield condition, rows
+
+
 def to_data_uri(figure: Figure) -> str:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
@@ -30,7 +38,7 @@ def learning_curves(curves: pd.DataFrame, labels: dict[str, str], ylabel: str, t
     """Mean return per episode with its 95% bootstrap band, one line per condition."""
     figure = Figure(figsize=(7.5, 4.2))
     ax = figure.subplots()
-    for condition, group in curves.groupby("condition", sort=False):
+    for condition, group in _in_order(curves, labels):
         c = colour(labels, condition)
         ax.plot(group["episode"], group["mean"], color=c, label=f"{labels[condition]} (n = {group['runs'].iloc[0]})")
         ax.fill_between(group["episode"], group["low"], group["high"], color=c, alpha=0.2, linewidth=0)
@@ -44,7 +52,7 @@ def criterion(per_run: pd.DataFrame, summary: pd.DataFrame, labels: dict[str, st
     """Each run's episodes to criterion; hollow triangles are runs censored at their last episode."""
     figure = Figure(figsize=(7.5, 0.9 + 0.6 * len(summary)))
     ax = figure.subplots()
-    for row, (condition, runs) in enumerate(per_run.groupby("condition", sort=False)):
+    for row, (condition, runs) in enumerate(_in_order(per_run, labels)):
         c = colour(labels, condition)
         jitter = (runs.reset_index(drop=True).index.to_numpy() % 7 - 3) * 0.05
         reached = ~runs["censored"].to_numpy()
@@ -53,8 +61,8 @@ def criterion(per_run: pd.DataFrame, summary: pd.DataFrame, labels: dict[str, st
         ax.scatter(episodes[~reached], row + jitter[~reached], facecolors="none", edgecolors=c, marker=">", s=30)
         episodes = summary.loc[summary["condition"] == condition, "episodes"].item()
         ax.plot([episodes, episodes], [row - 0.3, row + 0.3], color="black", linewidth=2)
-    ax.set_yticks(range(len(summary)), [labels[c] for c in summary["condition"]])
-    ax.set(xlabel=f"episodes to {criterion:.0%} of the final return (bar: mean curve)", ylim=(-0.6, len(summary) - 0.4))
+    ax.set_yticks(range(len(summary)), [labels[c] for c, _ in _in_order(per_run, labels)])
+    ax.set(xlabel=f"episodes to {criterion:.0%} of the final return (bar: mean curve)", ylim=(len(summary) - 0.4, -0.6))
     ax.grid(alpha=0.3, axis="x")
     return to_data_uri(figure)
 
@@ -63,7 +71,7 @@ def relative_difference(diff: pd.DataFrame, labels: dict[str, str], reference: s
     """Figure 3.13: per-episode return difference to the reference condition, % of the maximum."""
     figure = Figure(figsize=(7.5, 3.6))
     ax = figure.subplots()
-    for condition, group in diff.groupby("condition", sort=False):
+    for condition, group in _in_order(diff, labels):
         ax.plot(group["episode"], group["difference"], color=colour(labels, condition), marker="o", markersize=3,
                 label=labels[condition])
     ax.axhline(0, color="black", linewidth=0.8)

@@ -148,8 +148,8 @@ def run_demo(args: argparse.Namespace) -> int:
     source = protocol_file("example-quick.toml")
     protocol, text = load(source)
     path = simulate(protocol, text, str(source), args.out, resume=study_path(protocol, args.out).exists())
-    print(f"study file: {path}")
-    print(f"report: {build_report(path, args.out / 'report')}")
+    print(f"study file: {path.resolve()}")
+    print(f"report: {build_report(path, args.out / 'report').resolve()}")
     return 0
 
 

@@ -24,7 +24,7 @@ def test_validate_reports_a_bad_protocol_and_fails(tmp_path, capsys):
 
 def test_simulate_refuses_to_overwrite_and_says_what_to_do(tmp_path, capsys):
     protocol = tmp_path / "p.toml"
-    protocol.write_text((PROTOCOLS / "example-quick.toml").read_text().replace("episodes = 12", "episodes = 1")
+    protocol.write_text((PROTOCOLS / "example-quick.toml").read_text().replace("episodes = 20", "episodes = 1")
                         .replace("simulated = 4", "simulated = 1"))
     args = ["simulate", str(protocol), "--out", str(tmp_path), "--no-progress"]
     assert main(args) == 0

@@ -78,7 +78,7 @@ def test_duplicate_condition_ids():
 
 
 def test_learning_stage_without_episodes():
-    assert "a teaching stage needs 'episodes'" in problem("episodes = 12\n", "")
+    assert "a teaching stage needs 'episodes'" in problem("episodes = 20\n", "")
 
 
 def test_claim_about_an_unknown_condition():

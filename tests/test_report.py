@@ -67,7 +67,7 @@ QUICK = (Path(__file__).parents[1] / "protocols" / "example-quick.toml").read_te
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    text = QUICK.replace("episodes = 12", "episodes = 8").replace("simulated = 4", "simulated = 2")
+    text = QUICK.replace("episodes = 20", "episodes = 8").replace("simulated = 4", "simulated = 2")
     path = simulate(parse(text), text, "example-quick.toml", out, progress=False)
     return build_report(path).read_text()
 
@@ -92,7 +92,7 @@ def test_report_has_parameters_and_provenance(report):
 
 
 def test_report_of_an_incomplete_study_says_so(tmp_path):
-    text = QUICK.replace("simulated = 4", "simulated = 1").replace("episodes = 12", "episodes = 3")
+    text = QUICK.replace("simulated = 4", "simulated = 1").replace("episodes = 20", "episodes = 3")
     path = simulate(parse(text), text, "q.toml", tmp_path, progress=False)
     import sqlite3
 

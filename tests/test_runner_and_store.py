@@ -20,7 +20,7 @@ QUICK = (Path(__file__).parents[1] / "protocols" / "example-quick.toml").read_te
 
 
 def small(episodes=6, participants=2, max_steps=300, **replace):
-    text = (QUICK.replace("episodes = 12", f"episodes = {episodes}")
+    text = (QUICK.replace("episodes = 20", f"episodes = {episodes}")
             .replace("simulated = 4", f"simulated = {participants}").replace("max_steps = 1000", f"max_steps = {max_steps}"))
     for old, new in replace.items():
         text = text.replace(old, new)
