@@ -18,7 +18,7 @@ from study.store import Store
 TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"), autoescape=True,
                                undefined=jinja2.StrictUndefined)
 ROWS_HIDDEN = {"protocol_text"}
-CONVERGED = 0.5  # a final return below this fraction of the best condition's is flagged
+CONVERGED = 0.5  # a final gain over the baseline below this fraction of the best one is flagged
 
 
 def parameter_rows(protocol: Protocol) -> list[dict]:
@@ -80,14 +80,15 @@ def results(protocol: Protocol, recorded: pd.DataFrame, labels: dict[str, str]) 
     order = [c for c in labels if c in set(recorded["condition"])]
     recorded = recorded.assign(condition=pd.Categorical(recorded["condition"], order)).sort_values("condition")
     curves = stats.learning_curves(recorded, seed=seed)
-    per_run = stats.episodes_to_criterion(recorded, a.criterion, a.final_window)
+    per_run = stats.episodes_to_criterion(recorded, a.criterion, a.final_window, a.baseline)
     reference = a.reference if a.reference in order else None
-    summary = stats.criterion_summary(recorded, a.criterion, a.final_window, reference, seed=seed)
+    summary = stats.criterion_summary(recorded, a.criterion, a.final_window, reference, a.baseline, seed=seed)
     corrections = recorded.groupby("condition", observed=True)["corrections"].mean()
     summary["corrections"] = summary["condition"].map(corrections)
     # The criterion is relative to each condition's own final return, which says little about a
     # condition that never learned; such rows are flagged.
-    summary["converged"] = summary["final"] >= CONVERGED * summary["final"].max()
+    gain = summary["final"] - a.baseline
+    summary["converged"] = gain >= CONVERGED * gain.max()
     out = {"summary": summary.to_dict("records"), "reference": reference,
            "claims": [evaluate(c, curves, summary) for c in a.claims],
            "curves_png": figures.learning_curves(curves, labels, "return per episode", protocol.study.title),

@@ -11,6 +11,7 @@ import io
 
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
 
@@ -43,6 +44,7 @@ def learning_curves(curves: pd.DataFrame, labels: dict[str, str], ylabel: str, t
         ax.plot(group["episode"], group["mean"], color=c, label=f"{labels[condition]} (n = {group['runs'].iloc[0]})")
         ax.fill_between(group["episode"], group["low"], group["high"], color=c, alpha=0.2, linewidth=0)
     ax.set(xlabel="episode", ylabel=ylabel, title=title)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
     return to_data_uri(figure)
@@ -76,6 +78,7 @@ def relative_difference(diff: pd.DataFrame, labels: dict[str, str], reference: s
                 label=labels[condition])
     ax.axhline(0, color="black", linewidth=0.8)
     ax.set(xlabel="episode", ylabel=f"difference to {labels[reference]} (% of max)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return to_data_uri(figure)

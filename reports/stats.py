@@ -52,19 +52,26 @@ def first_reaching(curve: np.ndarray, level: np.ndarray | float) -> np.ndarray:
     return np.where(reached.any(axis=-1), reached.argmax(axis=-1) + 1.0, np.nan)
 
 
-def criterion_episodes(mean_curve: np.ndarray, criterion: float, final_window: int) -> np.ndarray:
-    """Episodes for a mean curve (…, episodes) to reach ``criterion`` × its final value.
+def criterion_level(final: np.ndarray | float, criterion: float, baseline: float) -> np.ndarray | float:
+    """The return that counts as reaching ``criterion`` of the final performance.
 
-    The final value is the mean of the last ``final_window`` episodes (3.3.5: "95% of the final
-    performance").
+    Performance is measured from ``baseline``, the return of an agent that learned nothing (0 for
+    Cart-Pole, so 95% of a final 5,000 steps is 4,750, as in 3.3.5; -1,000 for Mountain Car,
+    whose returns are negative).
     """
+    return baseline + criterion * (final - baseline)
+
+
+def criterion_episodes(mean_curve: np.ndarray, criterion: float, final_window: int, baseline: float) -> np.ndarray:
+    """Episodes for a mean curve (…, episodes) to reach the criterion of its final value, the mean
+    of its last ``final_window`` episodes (3.3.5: "95% of the final performance")."""
     final = mean_curve[..., -final_window:].mean(axis=-1)
-    return first_reaching(mean_curve, criterion * final)
+    return first_reaching(mean_curve, criterion_level(final, criterion, baseline))
 
 
-def episodes_to_criterion(df: pd.DataFrame, criterion: float, final_window: int,
+def episodes_to_criterion(df: pd.DataFrame, criterion: float, final_window: int, baseline: float = 0.0,
                           value: str = "episode_return", by: str = "condition") -> pd.DataFrame:
-    """Per run: the first episode at ``criterion`` × its condition's final mean return.
+    """Per run: the first episode at the criterion of its condition's final mean return.
 
     Runs that never get there are right-censored at their last episode, not dropped.
 
@@ -76,7 +83,7 @@ def episodes_to_criterion(df: pd.DataFrame, criterion: float, final_window: int,
     for name, group in df.groupby(by, sort=False):
         wide = group.pivot_table(index=RUN, columns="episode", values=value)
         matrix = wide.to_numpy()
-        level = criterion * matrix.mean(axis=0)[-final_window:].mean()
+        level = criterion_level(matrix.mean(axis=0)[-final_window:].mean(), criterion, baseline)
         reached = first_reaching(matrix, level)
         for (participant, run), episode in zip(wide.index, reached):
             censored = bool(np.isnan(episode))
@@ -86,8 +93,8 @@ def episodes_to_criterion(df: pd.DataFrame, criterion: float, final_window: int,
 
 
 def criterion_summary(df: pd.DataFrame, criterion: float, final_window: int, reference: str | None,
-                      value: str = "episode_return", by: str = "condition", n_boot: int = 2000,
-                      seed: int = 0) -> pd.DataFrame:
+                      baseline: float = 0.0, value: str = "episode_return", by: str = "condition",
+                      n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
     """Per condition: final value, episodes to criterion (mean curve and Kaplan-Meier median over
     runs), censored runs, and the ratio to ``reference`` with a 95% bootstrap interval.
 
@@ -95,9 +102,9 @@ def criterion_summary(df: pd.DataFrame, criterion: float, final_window: int, ref
     which either never reaches its criterion is left out of the interval.
     """
     rng = np.random.default_rng(seed)
-    per_run = episodes_to_criterion(df, criterion, final_window, value, by)
+    per_run = episodes_to_criterion(df, criterion, final_window, baseline, value, by)
     matrices = {name: run_matrix(g, value) for name, g in df.groupby(by, sort=False)}
-    boots = {name: criterion_episodes(bootstrap_means(m, n_boot, rng), criterion, final_window)
+    boots = {name: criterion_episodes(bootstrap_means(m, n_boot, rng), criterion, final_window, baseline)
              for name, m in matrices.items()}
     rows = []
     for name, matrix in matrices.items():
@@ -105,12 +112,12 @@ def criterion_summary(df: pd.DataFrame, criterion: float, final_window: int, ref
         survival = SurvfuncRight(runs["episode"].to_numpy(float), (~runs["censored"]).to_numpy(int))
         mean_curve = matrix.mean(axis=0)
         row = {by: name, "final": mean_curve[-final_window:].mean(),
-               "episodes": criterion_episodes(mean_curve, criterion, final_window).item(),
+               "episodes": criterion_episodes(mean_curve, criterion, final_window, baseline).item(),
                "km_median": _km_median(survival), "runs": len(runs), "censored": int(runs["censored"].sum())}
         if reference is not None:
             ratio = boots[name] / boots[reference]
             ratio = ratio[np.isfinite(ratio)]
-            ref_episodes = criterion_episodes(matrices[reference].mean(axis=0), criterion, final_window).item()
+            ref_episodes = criterion_episodes(matrices[reference].mean(axis=0), criterion, final_window, baseline).item()
             row |= {"ratio": row["episodes"] / ref_episodes,
                     "ratio_low": np.percentile(ratio, 2.5) if len(ratio) else np.nan,
                     "ratio_high": np.percentile(ratio, 97.5) if len(ratio) else np.nan}

@@ -141,6 +141,8 @@ class Analysis(Strict):
     """Episodes to criterion: the first episode at this fraction of the final return (3.3.5)."""
     final_window: Annotated[int, Gt(0)] = 5
     """The final return is the mean of this many last episodes."""
+    baseline: float = 0.0
+    """Return of an agent that learned nothing; the criterion is baseline + criterion × (final - baseline)."""
     reference: Slug | None = None
     """Condition the relative-difference figure (3.13) compares against."""
     scale: Annotated[float, Gt(0)] | None = None

@@ -173,7 +173,7 @@ def simulate(protocol: Protocol, text: str, source: str, out_dir: str | Path, pa
         ids = store.add_runs(jobs)
         done = store.episodes_done()
         total = sum(j.episodes for j in jobs)
-        with tqdm(total=total, initial=sum(done.values()), unit="episode", disable=not progress,
+        with tqdm(total=total, initial=sum(done.values()), unit="episode", disable=None if progress else True,
                   desc=protocol.study.name) as bar:
             key = lambda j: (j.condition_index, j.stage_index)  # noqa: E731
             for (_, stage), group in itertools.groupby(sorted(jobs, key=key), key=key):

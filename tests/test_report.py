@@ -110,3 +110,11 @@ def test_demo_prints_where_the_report_is(tmp_path):
                           env={"PYTHONPATH": str(Path(__file__).parents[1]), "PATH": "/usr/bin:/bin"})
     last = done.stdout.strip().splitlines()[-1]
     assert last.startswith("report: ") and Path(last.removeprefix("report: ")).is_file()
+
+
+def test_criterion_of_negative_returns_is_measured_from_the_baseline():
+    # Mountain Car: -1000 learned nothing, final -100; 95% of the way is -145.
+    df = frame({"a": [[-1000, -300, -140, -100, -100]]})
+    per_run = stats.episodes_to_criterion(df, 0.95, 2, baseline=-1000)
+    assert per_run["episode"].tolist() == [3]
+    assert stats.criterion_level(-100, 0.95, -1000) == pytest.approx(-145)
