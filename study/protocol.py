@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from study.coach import TABLE_3_1, CoachParams
 from study.teacher import TeacherModel
-from tasks import TASKS
+from tasks import TASKS, make_task
 
 Slug = Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9-]*$")]
 TaskName = Literal[tuple(TASKS)]  # type: ignore[valid-type]
@@ -52,7 +52,15 @@ class TaskSpec(Strict):
 
 class FeatureSpec(Strict):
     centres: Annotated[list[Annotated[list[float], MinLen(2)]], MinLen(1)]
-    """RBF centres per state dimension, increasing and evenly spaced."""
+    """RBF centres per state dimension, increasing; σ is the spacing of the first two."""
+
+    @field_validator("centres")
+    @classmethod
+    def _increasing(cls, centres: list[list[float]]) -> list[list[float]]:
+        for d, c in enumerate(centres):
+            if any(b <= a for a, b in zip(c, c[1:])):
+                raise ValueError(f"the centres of dimension {d} must increase, got {c}")
+        return centres
 
 
 class Condition(Strict):
@@ -183,6 +191,10 @@ class Protocol(Strict):
     def _consistent(self) -> Protocol:
         if not any(s.kind in ("practice", "teaching") for s in self.stages):
             raise ValueError("the stages need at least one practice or teaching stage")
+        dims = make_task(self.task.name).obs_dim
+        if self.features is not None and len(self.features.centres) != dims:
+            raise ValueError(f"[features] gives centres for {len(self.features.centres)} dimensions; "
+                             f"{self.task.name} observes {dims}")
         ids = {c.id for c in self.conditions}
         named = [self.analysis.reference] + [n for c in self.analysis.claims for n in (c.condition, c.reference)]
         for name in named:
@@ -193,7 +205,7 @@ class Protocol(Strict):
     @property
     def learning_stages(self) -> list[tuple[int, Stage]]:
         """(index, stage) of the stages that run episodes."""
-        return [(i, s) for i, s in enumerate(self.stages) if s.episodes is not None]
+        return [(i, s) for i, s in enumerate(self.stages) if s.kind in ("practice", "teaching")]
 
 
 def _table(data: dict, key: str) -> dict:

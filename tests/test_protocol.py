@@ -127,3 +127,12 @@ def test_seeds_do_not_depend_on_the_number_of_participants():
     many = {j.spawn_key: j.generator().random() for j in build_plan(protocol, 5)}
     assert all(many[k] == v for k, v in few.items())
     assert len(set(many.values())) == len(many)
+
+
+def test_feature_centres_must_fit_the_task():
+    text = QUICK.read_text().replace("[[conditions]]", "[features]\ncentres = [[-1, 1], [-1, 1]]\n\n[[conditions]]", 1)
+    with pytest.raises(ProtocolError, match="centres for 2 dimensions; cartpole observes 4"):
+        parse(text)
+    text = QUICK.read_text().replace("[[conditions]]", "[features]\ncentres = [[1, -1], [0, 1], [0, 1], [0, 1]]\n\n[[conditions]]", 1)
+    with pytest.raises(ProtocolError, match="dimension 0 must increase"):
+        parse(text)
