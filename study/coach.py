@@ -125,10 +125,11 @@ class Coach:
         if not given.any():
             return
         f = credited_features(self.history, self.credit, self.t)[:, None, :]
-        rate = self._rate(h, given, f)
+        rate = self._update_human_model(h, given, f)
         self.w += (rate * h * self.e)[:, :, None] * f
 
-    def _rate(self, h: np.ndarray, given: np.ndarray, f: np.ndarray) -> np.ndarray:
+    def _update_human_model(self, h: np.ndarray, given: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Update H where a correction was given (3.8) and return the rate α per dimension (3.1)."""
         p = self.params
         if p.human_model == "none":
             return np.full(h.shape, p.bias)

@@ -83,7 +83,6 @@ class CorrectiveTeacher:
         self.seen_obs = np.zeros((n_runs, window, obs_dim))
         self.seen_action = np.zeros((n_runs, window, action_dim))
         self.step = np.zeros(n_runs, dtype=int)
-        self.epsilon = np.zeros(n_runs)
         self.give = np.zeros((n_runs, max_steps), dtype=bool)
         self.delay = np.zeros((n_runs, max_steps), dtype=int)
         self.flip = np.zeros((n_runs, max_steps, action_dim), dtype=bool)
@@ -95,9 +94,9 @@ class CorrectiveTeacher:
         """Draw the run's feedback chances, delays and mistakes for a whole episode."""
         m = self.model
         satisfied = self.satisfied_streak[run] >= m.satisfied_episodes
-        self.epsilon[run] = 0.0 if satisfied else m.feedback_probability * m.feedback_decay**episode
+        epsilon = 0.0 if satisfied else m.feedback_probability * m.feedback_decay**episode
         u = rng.random((self.max_steps, 2 + self.flip.shape[2]))
-        self.give[run] = u[:, 0] < self.epsilon[run]
+        self.give[run] = u[:, 0] < epsilon
         self.delay[run] = delay_steps(m.delay, self.period, u[:, 1])
         self.flip[run] = u[:, 2:] < m.mistake_probability
         self.step[run] = 0
@@ -105,15 +104,14 @@ class CorrectiveTeacher:
 
     def feedback(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """The corrections h (B, D) for the step just executed with ``action`` in ``obs``."""
-        runs = np.arange(len(obs))
+        runs, t = np.arange(len(obs)), self.step
         window = self.seen_obs.shape[1]
-        t = self.step
-        self.seen_obs[runs, self.step % window] = obs
-        self.seen_action[runs, self.step % window] = action
+        self.seen_obs[runs, t % window] = obs
+        self.seen_action[runs, t % window] = action
         delay = self.delay[runs, t]
-        judged = (self.step - delay) % window
+        judged = (t - delay) % window
         h = np.sign(self.oracle(self.seen_obs[runs, judged]) - self.seen_action[runs, judged])
-        h *= (self.give[runs, t] & (delay <= self.step))[:, None]
+        h *= (self.give[runs, t] & (delay <= t))[:, None]
         h = np.where(self.flip[runs, t], -h, h)
         h = self._cap_alternation(h)
         self.step += 1

@@ -133,6 +133,14 @@ def episode_table(path):
     return rows, snapshots
 
 
+def committed(study):
+    """Episodes committed so far; 0 before the study file is ready."""
+    try:
+        return sqlite3.connect(study).execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+
+
 def test_sigkill_then_resume_gives_the_records_of_an_uninterrupted_run(tmp_path):
     text = small(episodes=25, participants=3, max_steps=1000)
     protocol_file = tmp_path / "p.toml"
@@ -143,15 +151,9 @@ def test_sigkill_then_resume_gives_the_records_of_an_uninterrupted_run(tmp_path)
     process = subprocess.Popen(command + ["--out", str(killed)], env=env)
     study = killed / "example-quick.sqlite"
     planned = 3 * 3 * 2 * 25
-    committed = 0
     deadline = time.monotonic() + 120
-    while committed < planned // 4 and time.monotonic() < deadline and process.poll() is None:
+    while committed(study) < planned // 4 and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.05)
-        if study.exists():
-            try:
-                committed = sqlite3.connect(study).execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
-            except sqlite3.Error:
-                pass
     process.send_signal(signal.SIGKILL)
     process.wait()
     partial, _ = episode_table(study)
