@@ -5,14 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import jinja2
-import numpy as np
 import pandas as pd
 
 from reports import figures, stats
 from reports.claims import evaluate
-from study.features import DEFAULT_GRIDS
 from study.protocol import Protocol, parse
-from study.runner import build_task, credit_delay
+from study.runner import build_features, build_task, credit_delay
 from study.store import Store
 
 TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"), autoescape=True,
@@ -37,12 +35,12 @@ def parameter_rows(protocol: Protocol) -> list[dict]:
 
 def task_rows(protocol: Protocol) -> list[tuple[str, str]]:
     task = build_task(protocol)
-    grid = protocol.features.centres if protocol.features else [list(c) for c in DEFAULT_GRIDS[task.name].centres]
+    grid = build_features(protocol).centres
     shape = " × ".join(str(len(c)) for c in grid)
     ranges = "; ".join(f"[{min(c):g}, {max(c):g}]" for c in grid)
     return [("task", task.name), ("control period", f"{task.dt:g} s simulated, shown at {task.speed:g}×"),
             ("episode limit", f"{task.max_steps} steps"),
-            ("features", f"Gaussian RBF grid {shape} = {int(np.prod([len(c) for c in grid]))}; centres {ranges}")]
+            ("features", f"Gaussian RBF grid {shape} = {build_features(protocol).n_features}; centres {ranges}")]
 
 
 def build_report(study_file: str | Path, out_dir: str | Path | None = None) -> Path:

@@ -13,10 +13,14 @@ from statsmodels.duration.survfunc import SurvfuncRight
 RUN = ["participant", "run"]
 
 
+def runs_by_episode(df: pd.DataFrame, value: str = "episode_return") -> pd.DataFrame:
+    """One condition's runs as rows (participant, run) and episodes as columns."""
+    return df.pivot_table(index=RUN, columns="episode", values=value)
+
+
 def run_matrix(df: pd.DataFrame, value: str = "episode_return") -> np.ndarray:
     """One condition's runs as a (runs, episodes) array; every run must have the same episodes."""
-    wide = df.pivot_table(index=RUN, columns="episode", values=value)
-    return wide.to_numpy()
+    return runs_by_episode(df, value).to_numpy()
 
 
 def bootstrap_means(matrix: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
@@ -81,7 +85,7 @@ def episodes_to_criterion(df: pd.DataFrame, criterion: float, final_window: int,
     """
     rows = []
     for name, group in df.groupby(by, sort=False):
-        wide = group.pivot_table(index=RUN, columns="episode", values=value)
+        wide = runs_by_episode(group, value)
         matrix = wide.to_numpy()
         level = criterion_level(matrix.mean(axis=0)[-final_window:].mean(), criterion, baseline)
         reached = first_reaching(matrix, level)

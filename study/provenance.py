@@ -31,12 +31,16 @@ def git_commit(where: Path = Path(__file__).parent) -> str:
         return "none"
 
 
+def protocol_sha256(protocol_text: str) -> str:
+    return hashlib.sha256(protocol_text.encode()).hexdigest()
+
+
 def provenance(protocol_text: str, protocol_path: str, seed: int, participants: int) -> dict[str, str]:
     """Key/value provenance for the study file's ``meta`` table."""
     meta = {
         "protocol_path": protocol_path,
         "protocol_text": protocol_text,
-        "protocol_sha256": hashlib.sha256(protocol_text.encode()).hexdigest(),
+        "protocol_sha256": protocol_sha256(protocol_text),
         "study_seed": str(seed),
         "participants": str(participants),
         "seed_scheme": "numpy SeedSequence(study_seed, spawn_key=(participant, condition, stage, run))",

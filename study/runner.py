@@ -21,7 +21,7 @@ from study.credit import credits
 from study.features import DEFAULT_GRIDS, RBFGrid
 from study.plan import Job, build_plan
 from study.protocol import Condition, Protocol
-from study.provenance import provenance
+from study.provenance import protocol_sha256, provenance
 from study.store import EpisodeRecord, Store, StoreError
 from study.teacher import CorrectiveTeacher
 from tasks import Task, control_period, make_task
@@ -154,7 +154,7 @@ def open_study(protocol: Protocol, text: str, source: str, path: Path, participa
         return Store.create(path, provenance(text, source, protocol.study.seed, count)), count
     store = Store.open(path)
     meta = store.meta()
-    if meta["protocol_sha256"] != provenance(text, source, 0, 0)["protocol_sha256"]:
+    if meta["protocol_sha256"] != protocol_sha256(text):
         raise StoreError(f"{path} was started from a different protocol text than {source}; "
                          "resume with the original protocol, or start a new study with another --out")
     count = int(meta["participants"])

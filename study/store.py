@@ -17,6 +17,7 @@ from __future__ import annotations
 import io
 import json
 import sqlite3
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -182,31 +183,24 @@ class Store:
             raise StoreError(f"{self.path}: no trace for run {run_id}, episode {episode}")
         return unpack(row[0])
 
+    @contextmanager
     def _writing(self, what: str):
-        return _Transaction(self, what)
-
-
-class _Transaction:
-    """Commit on success; on failure roll back and say what could not be written, and why."""
-
-    def __init__(self, store: Store, what: str):
-        self.store, self.what = store, what
-
-    def __enter__(self) -> None:
-        self.store.db.execute("BEGIN IMMEDIATE")
-
-    def __exit__(self, kind, error, traceback) -> bool:
-        if error is None:
-            self.store.db.execute("COMMIT")
-            return False
-        if self.store.db.in_transaction:  # SQLite may already have rolled back, as on a full disk
-            self.store.db.execute("ROLLBACK")
-        if isinstance(error, sqlite3.OperationalError) and "full" in str(error):
-            raise StoreError(f"{self.store.path}: the disk is full, could not {self.what}; "
-                             "every episode recorded before is intact. Free space and run again with --resume") from error
-        if isinstance(error, sqlite3.DatabaseError):
-            raise StoreError(f"{self.store.path}: could not {self.what}: {error}") from error
-        return False
+        """Commit on success; on failure roll back and say what could not be written, and why."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+        except sqlite3.DatabaseError as error:
+            if self.db.in_transaction:  # SQLite may already have rolled back, as on a full disk
+                self.db.execute("ROLLBACK")
+            if isinstance(error, sqlite3.OperationalError) and "full" in str(error):
+                raise StoreError(f"{self.path}: the disk is full, could not {what}; every episode recorded "
+                                 "before is intact. Free space and run again with --resume") from error
+            raise StoreError(f"{self.path}: could not {what}: {error}") from error
+        except BaseException:
+            if self.db.in_transaction:
+                self.db.execute("ROLLBACK")
+            raise
+        self.db.execute("COMMIT")
 
 
 def _connect(path: Path) -> sqlite3.Connection:

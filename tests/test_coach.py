@@ -1,11 +1,10 @@
 """COACH's updates worked out by hand, its ablations, and learning on the tasks."""
 
 import numpy as np
-import pytest
 
 from study.coach import Coach, CoachParams
 from study.credit import credits
-from study.features import DEFAULT_GRIDS, RBFGrid
+from study.features import DEFAULT_GRIDS
 from study.teacher import CorrectiveTeacher, TeacherModel
 from tasks import control_period, make_task
 

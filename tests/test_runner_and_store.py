@@ -52,7 +52,6 @@ def test_another_seed_gives_other_numbers(tmp_path):
 def test_a_run_gives_the_same_numbers_alone_or_in_a_batch():
     protocol = parse(small())
     jobs = [j for j in build_plan(protocol) if j.condition == "coach"]
-    records = {}
 
     def collect(batch_jobs):
         out = []
