@@ -28,7 +28,7 @@ def rollouts(world: BallInCupWorld) -> int:
     for run in range(len(world.arms)):
         world.reset(run, np.random.default_rng(run))
     for offset in path:
-        world.step(np.tile(world.home + offset, (len(world.arms), 1)))
+        world.step(np.tile(offset, (len(world.arms), 1)))
     return len(world.arms)
 
 

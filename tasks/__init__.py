@@ -37,6 +37,8 @@ REGISTRY = {
     "via-point-2dof": ("tasks.via_point.arm:ViaPoint2DoF", "ViaPoint2DoF-v0"),
     "via-point-10dof": ("tasks.via_point.arm:ViaPoint10DoF", "ViaPoint10DoF-v0"),
     "via-point-50dof": ("tasks.via_point.arm:ViaPoint50DoF", "ViaPoint50DoF-v0"),
+    "ball-in-cup": ("tasks.ball_in_cup.task:BallInCup", "BallInCup-v0"),
+    "ball-in-cup-small": ("tasks.ball_in_cup.task:SmallBallInCup", "BallInCupSmall-v0"),
 }
 
 #: The task names, in the registry's order.

@@ -34,7 +34,7 @@ def run(world, offsets):
     the rewards (T, B)."""
     states, rewards = [world.states], []
     for offset in offsets:
-        reward, _ = world.step(world.home + offset)
+        reward, _ = world.step(offset)
         states.append(world.states)
         rewards.append(reward)
     return np.array(states), np.array(rewards)

@@ -90,7 +90,7 @@ class BallInCupWorld:
     """B runs of ball in a cup, one pybullet client (``DIRECT``) each, stepped together.
 
     Implements :class:`tasks.world.World`. A run's action is the target of the cup's rim centre
-    for the next control step; the cup is held upright.
+    for the next control step, as an offset from :attr:`home`; the cup is held upright.
 
     Parameters
     ----------
@@ -235,8 +235,9 @@ class BallInCupWorld:
         self._start(run)
 
     def observe(self) -> np.ndarray:
-        """The observations, shape (B, 20): the whole state."""
-        return self.states
+        """The phase of each run's roll-out, shape (B, 1): the step over the last step, in [0, 1]."""
+        last = self.task.max_steps - 1
+        return (np.minimum(self.step_index, last) / last)[:, None]
 
     def solve(self, rim_target: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """The joint angles (rad, shape (7,)) that put the rim's centre at ``rim_target`` with the
@@ -260,8 +261,8 @@ class BallInCupWorld:
         return np.clip(exact, self._lower, self._upper)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Drive every cup towards its rim target (B, 3) for one control step; returns (reward
-        (B,), terminal (B,)).
+        """Drive every cup towards its rim target, :attr:`home` plus the action (B, 3), clipped
+        to the task's bounds, for one control step; returns (reward (B,), terminal (B,)).
 
         Each run's target becomes joint angles (:meth:`solve`), approached no faster than the
         joints' velocity limit allows (:func:`limited_step`); the motors then follow the straight
@@ -272,7 +273,9 @@ class BallInCupWorld:
         step if the ball never rose above the rim; their sum over a roll-out is
         :func:`~tasks.ball_in_cup.model.episode_reward`.
         """
-        return self._advance(list(range(len(self.arms))), np.asarray(action, dtype=float).reshape(len(self.arms), 3))
+        offsets = np.clip(np.asarray(action, dtype=float).reshape(len(self.arms), 3), self.task.action_low,
+                          self.task.action_high)
+        return self._advance(list(range(len(self.arms))), self.home + offsets)
 
     def _advance(self, runs: list[int], action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` for some of the runs, their actions of shape (len(runs), 3)."""

@@ -18,11 +18,22 @@ index  state (:attr:`BallInCupWorld.states`)       unit
 19     time into the roll-out                      s
 =====  ==========================================  ======
 
-Positions are in the arm's base frame: x forward, y to the left, z up. The observation is the
-whole state (a ProMP reads only the time).
+Positions are in the arm's base frame: x forward, y to the left, z up.
 
-Action: the rim's centre for the next control step (m, the state's frame), shape (B, 3); the
-cup is held upright. At rest the rim is at :attr:`BallInCupWorld.home`, about (0.70, 0, 0.78) m.
+=====  =====================================  ======
+index  observation                            range
+=====  =====================================  ======
+0      phase of the roll-out: step / (T - 1)  [0, 1]
+=====  =====================================  ======
+
+The policy is a ProMP of the cup's path, x_t = g(z_t)ᵀw (5.3): the default feature map is a
+ProMP basis of 40 normalised Gaussians of the phase, so COACH's features are the basis functions
+of the phase and its update is Algorithm 5.1's, per Cartesian axis; PI² searches the same weights.
+
+Action: where the rim's centre goes in the next control step, as an offset from its rest position
+:attr:`BallInCupWorld.home` (about (0.70, 0, 0.78) m), (x, y, z) in m, shape (B, 3), within
+±0.3 m per axis (:data:`REACH`); the cup is held upright. A policy of zeros holds the arm still:
+the thesis's "policy that does not request any movement", where learning from scratch starts.
 
 Reward (:func:`~tasks.ball_in_cup.model.episode_reward`, per step in :meth:`BallInCupWorld.step`):
 (5.8), exp(-α(x_c - x_b)² - α(y_c - y_b)²) with α = 100 m⁻² (Kober and Peters', from memory), at
@@ -99,40 +110,121 @@ of 3 s per second at B = 4 and 16 (6.5 at B = 1) on this project's 2-core machin
 another job: 0.35 of what bare ``stepSimulation`` calls on the same world manage (26 roll-outs
 per second); inverse kinematics and the string take most of the difference.
 
-Not here: the feedback keys, learning defaults, view and registry entry of the platform's
-``Task`` protocol, which the study integrating this task adds.
+Keys (the teacher watches the arm from its side): RIGHT and LEFT move the cup forward and back
+(x), UP and DOWN up and down (z), W and S to the arm's left and right (y).
+
+Oracle: the scripted catch (:func:`~tasks.ball_in_cup.paths.scripted_catch`) at the roll-out's
+phase, the path a simulated teacher compares the cup with and a simulated demonstrator copies
+(:attr:`BallInCup.reference`).
+
+Platform choices where the thesis is silent, made before any learning ran: 40 basis functions
+(the fewest of 10, 15, 20, 25, 30 and 40 whose ridge fit of the scripted catch stays within
+12 mm of it and catches the ball in both cups, a check of the representation, not of learning:
+20 also caught, 21 mm off); the reach; COACH's e = 0.02 m per axis, the ball's radius, so that a
+correction moves the cup by less than the big cup's margin around the ball, and β = 0.3 (chapter
+4's).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, ClassVar
 
+import numpy as np
+
+from tasks.ball_in_cup import view
 from tasks.ball_in_cup.engine import BallInCupWorld
 from tasks.ball_in_cup.model import BallInCupConstants
+from tasks.ball_in_cup.paths import scripted_catch
+from tasks.base import FeatureGrid, FeedbackKey, LearningDefaults
+
+#: Basis functions of the phase in the default policy.
+BASIS_FUNCTIONS = 40
+#: How far from its rest position the cup may be asked to go, per axis (m).
+REACH = 0.3
 
 
 @dataclass(frozen=True)
 class BallInCup:
-    """Ball in a cup's physics and cost. See the module docstring.
+    """Ball in a cup with the big cup. See the module docstring.
 
     Attributes
     ----------
     constants : BallInCupConstants
-        The toy, its cup (``BallInCupConstants(cup="small")`` for the small one) and the drive.
+        The toy, its cup and the drive; :class:`SmallBallInCup` has the small cup.
     max_steps : int
         Control steps per roll-out: 150, 3 s.
+    speed : float
+        Live pacing factor.
     """
 
     constants: BallInCupConstants = field(default_factory=BallInCupConstants)
     max_steps: int = 150
+    speed: float = 1.0
 
     name = "ball-in-cup"
+    return_label = "return (reward (5.8)-(5.9), −cost)"
+    state_dim = 20
+    obs_dim = 1
+    action_dim = 3
+    action_names = ("forward", "left", "up")
+    action_low, action_high = np.full(3, -REACH), np.full(3, REACH)
+    obs_low, obs_high = np.zeros(1), np.ones(1)
+    feedback_keys = (
+        FeedbackKey("right", 0, +1, "cup forward (away from the arm's base)"),
+        FeedbackKey("left", 0, -1, "cup back (towards the arm's base)"),
+        FeedbackKey("up", 2, +1, "cup up"),
+        FeedbackKey("down", 2, -1, "cup down"),
+        FeedbackKey("w", 1, +1, "cup to the arm's left"),
+        FeedbackKey("s", 1, -1, "cup to the arm's right"),
+    )
+    operation_keys = ()
+    #: Discrete learners (none runs on this task in the thesis) choose among holding still and a
+    #: move of the whole reach along each axis.
+    discrete_actions = np.vstack([np.zeros(3), REACH * np.eye(3), -REACH * np.eye(3)])
+    defaults: ClassVar[LearningDefaults] = LearningDefaults(
+        FeatureGrid((np.linspace(0.0, 1.0, BASIS_FUNCTIONS),), kind="promp"),
+        params={"coach": {"e": (0.02, 0.02, 0.02), "beta": 0.3}},
+    )
 
     @property
     def dt(self) -> float:
         """s per control step."""
         return self.constants.control_period
 
+    def times(self, phase: np.ndarray) -> np.ndarray:
+        """s from the roll-out's start at which the action of each phase is reached: the end of its step."""
+        return (np.rint(np.asarray(phase) * (self.max_steps - 1)) + 1) * self.dt
+
+    @cached_property
+    def reference(self) -> np.ndarray:
+        """The scripted catch, one rim offset per control step, shape (T, 3): what a simulated
+        demonstrator copies (its unit, the metre, is the demonstrator's size)."""
+        return scripted_catch(self.times(self.demonstration_obs[:, 0]))
+
+    @property
+    def demonstration_obs(self) -> np.ndarray:
+        """The observations a demonstration's points are given at: the roll-out's phases, (T, 1)."""
+        return np.linspace(0.0, 1.0, self.max_steps)[:, None]
+
+    def oracle(self, obs: np.ndarray) -> np.ndarray:
+        """The scripted catch at each phase (B, 1); shape (B, 3)."""
+        return scripted_catch(self.times(obs[:, 0]))
+
     def world(self, n_runs: int) -> BallInCupWorld:
         """B = ``n_runs`` runs, each at rest with its ball hanging still."""
         return BallInCupWorld(self, n_runs)
+
+    def draw(self, surface: Any, state: np.ndarray) -> None:
+        """The cup, the string and the ball from the side and from the front (:mod:`tasks.ball_in_cup.view`)."""
+        view.draw(surface, state, self.constants)
+
+
+@dataclass(frozen=True)
+class SmallBallInCup(BallInCup):
+    """Ball in a cup with the small cup, 1.3 times the ball's diameter."""
+
+    constants: BallInCupConstants = field(default_factory=lambda: BallInCupConstants(cup="small"))
+
+    name = "ball-in-cup-small"
