@@ -18,12 +18,14 @@ The model, per demonstration of a reference path p(u) (u in [0, 1] along its len
    the small, slow wobble of a hand-held pen at the mouse's sampling rate.
 
 Every parameter is in units of the symbol's size (the side of its box), so one set serves any
-writing area. The thesis describes none of this; the defaults of :class:`DemonstratorParams`
+writing area; for ball in a cup, whose path is a kinesthetic demonstration of the cup's movement,
+the unit is the metre. The thesis describes none of this; the defaults of :class:`DemonstratorParams`
 are assumptions, fixed before any run: copies within a few percent of the template in size and
 place, speed varying by about ±20%, tremor about 1% of the symbol.
 
 **Randomness.** Each demonstration draws, from the run's generator and in this order: the speed
-noise (n_points), the scale (1), the offset (2) and the tremor (n_points × 2).
+noise (n_points), the scale (1), the offset (D) and the tremor (n_points × D), for a path of D
+dimensions (2 for a symbol, 3 for the cup's path of ball in a cup).
 """
 
 from __future__ import annotations
@@ -67,21 +69,22 @@ def smooth_noise(rng: np.random.Generator, n_points: int, smoothing: float, dims
 
 def demonstrate(reference: np.ndarray, size: float, params: DemonstratorParams, rng: np.random.Generator,
                 n_points: int) -> np.ndarray:
-    """One demonstration of ``reference`` (equally spaced points, a symbol ``size`` wide), as
-    ``n_points`` points equally spaced in time, shape (n_points, 2)."""
+    """One demonstration of ``reference`` (equally spaced points of D dimensions, a symbol
+    ``size`` wide), as ``n_points`` points equally spaced in time, shape (n_points, D)."""
     speed = np.exp(params.time_warp * smooth_noise(rng, n_points, params.smoothing)[:, 0])
     progress = np.concatenate([[0.0], np.cumsum(speed[:-1])])
     copy = along(reference, progress / progress[-1])
     centre = reference.mean(axis=0)
     scale = np.exp(params.scale * rng.standard_normal())
-    offset = size * params.offset * rng.standard_normal(2)
-    tremor = size * params.tremor * smooth_noise(rng, n_points, params.smoothing, dims=2)
+    dims = reference.shape[1]
+    offset = size * params.offset * rng.standard_normal(dims)
+    tremor = size * params.tremor * smooth_noise(rng, n_points, params.smoothing, dims=dims)
     return centre + scale * (copy - centre) + offset + tremor
 
 
 def demonstrations(reference: np.ndarray, size: float, params: DemonstratorParams, rng: np.random.Generator,
                    count: int, n_points: int) -> np.ndarray:
-    """``count`` demonstrations (:func:`demonstrate`), shape (count, n_points, 2)."""
+    """``count`` demonstrations (:func:`demonstrate`), shape (count, n_points, D)."""
     return np.stack([demonstrate(reference, size, params, rng, n_points) for _ in range(count)])
 
 
@@ -135,7 +138,7 @@ class SimulatedDemonstrators(Demonstrations):
     params : DemonstratorParams
     reference : array, shape (T, D)
         The task's path to copy, one point per step, in the action's units (the writing tasks'
-        symbol, whose size is 1 in its units).
+        symbol, whose size is 1 in its units; ball in a cup's scripted catch, in metres).
     n_runs : int
     """
 

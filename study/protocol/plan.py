@@ -34,6 +34,7 @@ class Job:
     experience: int = 0  # episodes this participant already did in this condition (practice first)
     evaluates: int | None = None  # an evaluation run: the stage index of the teaching run it evaluates
     demonstrated: int | None = None  # a learning run that starts from the demonstrations of that stage
+    demonstrator: tuple[int, int] | None = None  # an autonomous run's: whose, (participant, condition)
 
     @property
     def evaluated_key(self) -> tuple[int, int, int, int]:
@@ -46,8 +47,10 @@ class Job:
 
     @property
     def demonstrations_key(self) -> tuple[int, int, int, int]:
-        """The spawn key of the demonstration run a learning run starts from (the stage has one)."""
-        return (self.participant_index, self.condition_index, self.demonstrated, 0)
+        """The spawn key of the demonstration run a learning run starts from (the stage has one):
+        its participant's, or for an autonomous run its demonstrator's."""
+        participant, condition = self.demonstrator or (self.participant_index, self.condition_index)
+        return (participant, condition, self.demonstrated, 0)
 
     def generator(self) -> np.random.Generator:
         key = self.spawn_key if self.stage != "demonstration" else (self.participant_index, 0, self.stage_index, self.run)
@@ -91,15 +94,23 @@ AUTONOMOUS = "autonomous"
 
 def build_plan(protocol: Protocol, participants: int | None = None) -> list[Job]:
     """Every run of the study: participant by participant in each one's condition order, then the
-    autonomous learners' runs (one set for the study, in the analysed stage)."""
+    autonomous learners' runs (one set for the study, in the analysed stage).
+
+    After a demonstration stage, autonomous run r starts from the demonstrations of participant
+    r modulo the participants (as the thesis's policy search started from a person's
+    demonstration, 5.5.3), those the participant gave for the first condition with participants,
+    which are the same in every condition."""
     count = participants or protocol.participants.simulated
     jobs = [job for p in range(count) for job in participant_jobs(protocol, p)]
-    analysed = protocol.analysed_stage
+    analysed, demonstrated = protocol.analysed_stage, protocol.demonstration_stage
+    taught = next((c for c, condition in enumerate(protocol.conditions) if not condition.autonomous), None)
     for c, condition in enumerate(protocol.conditions):
         if condition.autonomous:
             episodes = condition.episodes or protocol.stages[analysed].episodes
             jobs += [Job(AUTONOMOUS, 0, condition.id, c, 0, protocol.analysis.stage, analysed, run, episodes,
-                         protocol.study.seed) for run in range(condition.runs)]
+                         protocol.study.seed, demonstrated=demonstrated,
+                         demonstrator=None if demonstrated is None else (run % count, taught))
+                     for run in range(condition.runs)]
     return jobs
 
 

@@ -3,8 +3,8 @@
 ``quick`` keeps every condition, stage, parameter and claim and shrinks only how much is run:
 
 - at most 3 simulated participants, 1 run per stage, at most 3 runs of an autonomous learner;
-- a fifth of the episodes (at least 3), of the advised ones too, and episodes of at most 1,000
-  steps;
+- a fifth of the episodes (at least 3, or all where there are fewer), of the advised ones
+  too, and episodes of at most 1,000 steps;
 - the best possible return of the analysis (``analysis.scale``, a return earned per step) in
   proportion to the shorter episodes: Cart-Pole's 5,000 becomes 1,000.
 
@@ -32,7 +32,7 @@ POWER = "power"
 
 
 def _fewer_episodes(episodes: int | None) -> int | None:
-    return None if episodes is None else max(3, math.ceil(episodes / 5))
+    return None if episodes is None else min(episodes, max(3, math.ceil(episodes / 5)))
 
 
 def scaled(protocol: Protocol, scale: str) -> Protocol:

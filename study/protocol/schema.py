@@ -437,7 +437,7 @@ class Protocol(Strict):
         if (stages or demonstrated) and not hasattr(task_class(self.task.name), "reference"):
             where = f"stages[{stages[0]}]" if stages else f"conditions[{demonstrated[0]}]"
             raise ValueError(f"{where}: {self.task.name} has no path a participant can demonstrate "
-                             "(the writing tasks letters-3dof and letters-6dof have)")
+                             "(the writing tasks and ball in a cup have)")
         if not stages:
             return
         if len(stages) > 1:
@@ -450,9 +450,13 @@ class Protocol(Strict):
         if any(i < stages[0] for i, _ in self.learning_stages):
             raise ValueError(f"stages[{stages[0]}]: the demonstration stage comes before every practice and teaching stage")
         for i, condition in enumerate(self.conditions):
-            if not condition.autonomous and not condition.kind.imitates:
+            if not condition.kind.imitates:
+                able = ", ".join(name for name, kind in LEARNERS.items() if kind.imitates)
                 raise ValueError(f"conditions[{i}] ({condition.learner}): {condition.learner} cannot start from "
-                                 "demonstrations; a demonstration stage needs learners that can (coach, imitation)")
+                                 f"demonstrations; a demonstration stage needs learners that can ({able})")
+        if all(condition.autonomous for condition in self.conditions):
+            raise ValueError(f"stages[{stages[0]}]: a demonstration stage needs a condition with participants, "
+                             "who give the demonstrations")
 
     def demonstrated_task(self) -> Task:
         """The task as the demonstration stage demonstrates it: writing the stage's symbol, if it names one."""

@@ -80,8 +80,9 @@ def simulate(protocol_file: ProtocolFile, out_dir: str | Path, participants: int
         total = sum(j.episodes for j in jobs)
         with tqdm(total=total, initial=sum(done.values()), unit="episode", disable=None if progress else True,
                   desc=protocol.study.name) as bar:
-            key = lambda j: (j.condition_index, j.stage_index)  # noqa: E731
-            for (_, stage), group in itertools.groupby(sorted(jobs, key=key), key=key):
+            # Demonstrations first: every learning run after them, an autonomous one too, starts from them.
+            key = lambda j: (j.stage != "demonstration", j.condition_index, j.stage_index)  # noqa: E731
+            for _, group in itertools.groupby(sorted(jobs, key=key), key=key):
                 group = list(group)
                 todo = [j for j in group if done.get(ids[j.spawn_key], 0) < j.episodes]
                 oracle = followed_policy(protocol, group[0], jobs, ids, store) if todo else None  # once per group

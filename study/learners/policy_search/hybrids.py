@@ -91,6 +91,11 @@ class CoachInRollouts:
     def start_episode(self, run: int, rng: np.random.Generator) -> None:
         self.coach.start_episode(run, rng)
 
+    def imitate(self, run: int, obs: np.ndarray, actions: np.ndarray) -> None:
+        """Start the search's mean, and COACH's weights with it, at the demonstrations' fit."""
+        self.search.imitate(run, obs, actions)
+        self.coach.imitate(run, obs, actions)
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.coach.act(obs)
 

@@ -2,7 +2,8 @@
 features, their first distribution's spread, and acting with a roll-out's parameters.
 
 θ has P = D·F entries, one weight per action dimension and feature, and the policy is
-P(s) = θᵀf(s). Every run starts at θ_0 = 0 (the thesis's policies start at action 0) with
+P(s) = θᵀf(s). Every run starts at θ_0 = 0 (the thesis's policies start at action 0), or at the
+fit of a demonstration (:meth:`LinearPolicies.imitate`), with
 Σ_0 = σ_0² I; the thesis gives no Σ_0, so σ_0 defaults to half of each action dimension's range,
 the rule 4.4 gives for COACH's initial e (a platform choice, see the README).
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from study.approximators.primitives import RIDGE, ridge_regression
 from study.interfaces import Exploration
 
 
@@ -52,6 +54,12 @@ class LinearPolicies:
     def sample(self, run: int, rng: np.random.Generator, count: int) -> np.ndarray:
         """``count`` samples of the run's N(θ_k, Σ_k) (4.1), shape (count, P)."""
         raise NotImplementedError
+
+    def imitate(self, run: int, obs: np.ndarray, actions: np.ndarray) -> None:
+        """Start the run's search at the weights whose policy fits demonstrated actions (N, D)
+        at their observations (N, n), by ridge regression (the ProMP's imitation, 5.3); Σ is
+        unchanged."""
+        self.mean[run] = ridge_regression(self.features(obs), actions[None], RIDGE)[0].ravel()
 
     def ask(self, run: int, rng: np.random.Generator) -> np.ndarray:
         """The M samples of an update (4.1), shape (M, P)."""
