@@ -389,12 +389,14 @@ CHAPTER_4 = Chapter(4, "COACH with policy search: the hybrids SeqCOACH+PS and Si
     ("4.9, real", "ch4-fig4-9-pendulum-real"), ("4.11", "ch4-fig4-11-arm-ik"),
     *((f"T4.2, {label}", name) for label, name in TABLE_4_2_STUDIES.items()),
 ], table_4_4, table_4_2, "table-4-2.html.j2", table_4_2_markdown)
-CHAPTER_5 = Chapter(5, "COACH for movement primitives: writing symbols, and PI² on the via-point movements", [
+CHAPTER_5 = Chapter(5, "COACH for movement primitives: writing symbols, PI² on the via-point movements, and ball in a cup", [
     *((f"5.6, {symbol}", letters_study("5.1", symbol)) for symbol in THESIS_TABLES_5["5.1"]),
     *((f"5.9, {symbol}", letters_study("5.2", symbol)) for symbol in THESIS_TABLES_5["5.2"]),
     ("5.11, z to 2", "ch5-fig5-11-reuse-z-2"), ("5.11, V to U", "ch5-fig5-11-reuse-v-u"),
     ("5.13", "ch5-fig5-13-viapoint-1dof"), ("5.15", "ch5-fig5-15-viapoint-2dof"),
     ("5.16", "ch5-fig5-16-viapoint-10dof"), ("5.17", "ch5-fig5-17-viapoint-50dof"),
+    ("5.19", "ch5-fig5-19-ball-in-cup-demo"), ("5.20", "ch5-fig5-20-ball-in-cup-scratch"),
+    ("5.21", "ch5-fig5-21-ball-in-cup-small"),
 ], table_5, tables_5_1_5_2, "tables-5-1-5-2.html.j2", tables_5_markdown)
 #: The chapters that exist, by number.
 CHAPTERS = {3: CHAPTER_3, 4: CHAPTER_4, 5: CHAPTER_5}
