@@ -1,7 +1,9 @@
-"""Study files of made-up returns, for the tests of the pages: a shipped protocol's plan, every run
-of it recorded with the returns a function gives, nothing simulated, so that a page of many
-studies is built in seconds and its numbers can be worked out by hand."""
+"""Study files for the tests: made-up returns, for the tests of the pages (a shipped protocol's
+plan, every run of it recorded with the returns a function gives, nothing simulated, so that a
+page of many studies is built in seconds and its numbers can be worked out by hand); and the
+records of a simulated study file, read as they are, for the tests that compare two of them."""
 
+import sqlite3
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,3 +33,22 @@ def write_study(name: str, out: Path, returns: Callable[[Job, int], float], part
     finally:
         store.close()
     return path
+
+
+def episode_table(path):
+    """A study file's episodes and snapshots, every column, in run and episode order."""
+    db = sqlite3.connect(path)
+    rows = db.execute("SELECT * FROM episodes ORDER BY run_id, episode").fetchall()
+    snapshots = db.execute("SELECT run_id, episode, state, generator FROM snapshots ORDER BY run_id, episode").fetchall()
+    db.close()
+    return rows, snapshots
+
+
+def committed(study):
+    """Episodes committed so far; 0 before the study file is ready. Opened read-only, so that
+    polling never creates the file before the simulation does."""
+    try:
+        db = sqlite3.connect(f"{study.as_uri()}?mode=ro", uri=True)
+        return db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+    except sqlite3.Error:
+        return 0

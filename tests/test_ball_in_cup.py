@@ -1,13 +1,24 @@
 """Ball in a cup (thesis 5.5.3): the reward (5.8)-(5.9) and the string against hand computations,
 the scripted catch and the still arm in pybullet, the hanging ball against a pendulum, the cups'
-sizes as the engine has them, and exact save, restore, repeat and batch."""
+sizes as the engine has them, exact save, restore, repeat and batch; the task as the platform
+steps it, its drawing frame and view; and Figure 5.19's protocol seeded and resumed after SIGKILL."""
 
+import os
+import signal
+import subprocess
+import sys
+import time
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
 import pytest
+from records import committed, episode_table
 
+from study.protocol import load
+from study.protocol.plan import build_plan
+from study.protocol.scale import scaled
 from tasks.ball_in_cup import BallInCup, BallInCupConstants
 from tasks.ball_in_cup.engine import AXIS, BALL, CUP_LINK, RIM
 from tasks.ball_in_cup.model import (
@@ -19,6 +30,8 @@ from tasks.ball_in_cup.model import (
     string_force,
 )
 from tasks.ball_in_cup.paths import minimum_jerk, scripted_catch, still
+from tasks.ball_in_cup.view import BALL_COLOUR, project
+from tasks.world import world as world_of
 
 C = BallInCupConstants()
 #: 1.6 s: the scripted catch's ball is in the cup from 0.9 s and settles on its bottom.
@@ -218,3 +231,79 @@ def test_a_batch_steps_each_run_as_it_would_step_alone():
 def test_an_unknown_cup_is_refused_with_the_valid_ones():
     with pytest.raises(ValueError, match="'big', 'small'"):
         BallInCupConstants(cup="medium")
+
+
+# The task, as the platform steps it.
+
+
+def test_the_oracle_through_the_tasks_interface_catches_and_a_policy_of_zeros_holds_still():
+    task = BallInCup(max_steps=STEPS)
+    returns = {}
+    for name, policy in (("oracle", task.oracle), ("zeros", lambda obs: np.zeros((len(obs), 3)))):
+        with world_of(task, 1) as world:
+            world.reset(0, np.random.default_rng(0))
+            returns[name] = sum(world.step(policy(world.observe()))[0][0] for _ in range(STEPS))
+    assert returns["oracle"] > 0.99  # the scripted catch, through the phase and the offset
+    assert returns["zeros"] == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_the_phase_runs_from_0_to_1_over_a_roll_out_and_the_reference_is_the_oracle_at_each_step():
+    task = BallInCup(max_steps=STEPS)
+    with task.world(1) as world:
+        phases = [world.observe()[0, 0]]
+        for _ in range(STEPS - 1):
+            world.step(np.zeros((1, 3)))
+            phases.append(world.observe()[0, 0])
+    assert np.allclose(phases, np.linspace(0, 1, STEPS), rtol=0, atol=1e-12)
+    assert np.array_equal(task.reference, task.oracle(task.demonstration_obs))
+    assert np.array_equal(task.reference, scripted_catch(times()))
+
+
+def test_a_drawn_demonstration_is_the_cups_path_in_the_side_view():
+    task, size = BallInCup(), (640, 480)
+    offsets = np.array([[0.1, 0.0, -0.2], [-0.3, 0.0, 0.3], [0.0, 0.0, 0.0]])
+    pixels = task.to_pixels(offsets, size)
+    assert pixels[2].tolist() == [320, 240]  # rest, at the centre
+    assert pixels[1].tolist() == [320 - 240, 0]  # the reach's corner, back and up, at the top
+    assert np.allclose(task.from_pixels(pixels, size), offsets, rtol=0, atol=1e-12)
+
+
+def test_the_view_draws_the_ball_where_the_state_puts_it():
+    import pygame
+
+    task = BallInCup()
+    with task.world(1) as world:
+        state = world.states[0]
+    surface = pygame.Surface((400, 200))
+    task.draw(surface, state)
+    x, y = project(state[BALL], (0, 0, 200, 200), 0).astype(int)
+    assert tuple(surface.get_at((int(x), int(y))))[:3] == BALL_COLOUR
+
+
+PROTOCOL = Path(__file__).parents[1] / "protocols" / "ch5-fig5-19-ball-in-cup-demo.toml"
+
+
+def test_the_ball_in_cup_protocol_at_quick_scale_is_seeded_and_a_sigkill_then_resume_gives_its_records(tmp_path):
+    """Three seeded simulations of Figure 5.19's protocol at --scale quick, two of them at once:
+    an uninterrupted one, and one killed a quarter of the way and resumed, then a second
+    uninterrupted one beside the resume. All three give the same records."""
+    command = [sys.executable, "-m", "study.cli", "simulate", str(PROTOCOL), "--scale", "quick", "--no-progress"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
+    name = "ch5-fig5-19-ball-in-cup-demo-quick.sqlite"
+    planned = sum(j.episodes for j in build_plan(scaled(load(PROTOCOL).protocol, "quick")))
+    first = subprocess.Popen(command + ["--out", str(tmp_path / "first")], env=env)
+    killed = subprocess.Popen(command + ["--out", str(tmp_path / "killed")], env=env)
+    deadline = time.monotonic() + 300
+    while committed(tmp_path / "killed" / name) < planned // 4 and time.monotonic() < deadline and killed.poll() is None:
+        time.sleep(0.05)
+    killed.send_signal(signal.SIGKILL)
+    killed.wait()
+    partial, _ = episode_table(tmp_path / "killed" / name)
+    assert 0 < len(partial) < planned, "the kill must land in the middle of the run"
+    second = subprocess.Popen(command + ["--out", str(tmp_path / "second")], env=env)
+    subprocess.run(command + ["--out", str(tmp_path / "killed"), "--resume"], env=env, check=True)
+    assert first.wait() == 0 and second.wait() == 0
+    resumed, *uninterrupted = (episode_table(tmp_path / out / name) for out in ("killed", "first", "second"))
+    assert len(uninterrupted[0][0]) == planned
+    assert uninterrupted[0] == uninterrupted[1] == resumed
+    assert set(partial) <= set(resumed[0])  # nothing committed before the kill was lost or changed

@@ -75,11 +75,50 @@ def test_the_learner_starts_from_the_policy_that_fits_the_demonstrations(tmp_pat
     assert np.abs(policy - demos.mean(axis=0)).max() < 0.05
 
 
+WITH_PI2 = LETTERS.replace('''[[stages]]
+kind = "instructions"''', '''[[conditions]]
+id = "pi2"
+label = "PI²"
+learner = "pi2"
+runs = 3
+
+[[stages]]
+kind = "instructions"''')
+
+
+def test_an_autonomous_search_after_a_demonstration_stage_starts_from_participant_r_s_demonstrations(tmp_path):
+    text = WITH_PI2.replace("episodes = 5\n\n[participants]", "episodes = 1\n\n[participants]")
+    protocol = parse(text)
+    searches = [j for j in build_plan(protocol) if j.condition == "pi2"]
+    assert [j.demonstrations_key for j in searches] == [(0, 0, 1, 0), (1, 0, 1, 0), (0, 0, 1, 0)]  # two participants
+    path = simulate(ProtocolFile(text, "p.toml"), tmp_path, progress=False)
+    store = Store.open(path)
+    ids = store.run_ids()
+    batch = build_batch(protocol, searches, [ids[j.spawn_key] for j in searches])
+    resume_recorded(batch, searches, store, ids, {})
+    features = task_features(protocol.task.make())
+    for run, job in enumerate(searches):
+        participant = job.demonstrations_key[0]
+        demos = demonstrations(store, participant, 0).astype(float)
+        stacked = features(demonstrations(store, participant, 0, "obs").reshape(-1, 1).astype(float))
+        assert np.array_equal(batch.learner.mean[run], ridge_regression(stacked, demos.reshape(1, -1, 2), RIDGE)[0].ravel())
+    store.close()
+    batch.close()
+
+
+def test_a_demonstration_stage_needs_someone_to_demonstrate():
+    alone = WITH_PI2.replace('id = "coach"\nlabel = "COACH"\nlearner = "coach"\n', 'id = "pi2-bis"\nlabel = "PI²"\nlearner = "pi2"\nruns = 2\n')
+    with pytest.raises(ProtocolError, match="a demonstration stage needs a condition with participants"):
+        parse(alone)
+
+
 @pytest.mark.parametrize("change, message", [
     (('name = "letters-3dof"', 'name = "cartpole"'), "cartpole writes no symbol"),
     (('symbol = "a"\n', ''), None),
     (('name = "letters-3dof"\nsymbol = "a"', 'name = "cartpole"'), "cartpole has no path a participant can demonstrate"),
     (('learner = "coach"', 'learner = "teleoperation"'), "teleoperation cannot start from demonstrations"),
+    (('learner = "coach"', 'learner = "sarsa"\nruns = 2\nparams = { alpha = 0.1, gamma = 1.0, epsilon = 0.0, '
+                           'trace_decay = 0.9 }'), "sarsa cannot start from demonstrations"),
     (('kind = "demonstration"\nepisodes = 5', 'kind = "demonstration"\nepisodes = 5\nruns = 2'),
      "a demonstration stage has one run"),
     (('symbol = "a"', 'symbol = "q"'), "unknown symbol 'q'"),

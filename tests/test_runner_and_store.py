@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from records import committed, episode_table
 from tqdm import tqdm
 
 from study.interfaces import EpisodeRecord
@@ -186,24 +187,6 @@ def test_a_file_that_is_not_a_study_is_refused(tmp_path):
     path.write_text("not a database")
     with pytest.raises(StoreError, match="not a study file"):
         Store.open(path)
-
-
-def episode_table(path):
-    db = sqlite3.connect(path)
-    rows = db.execute("SELECT * FROM episodes ORDER BY run_id, episode").fetchall()
-    snapshots = db.execute("SELECT run_id, episode, state, generator FROM snapshots ORDER BY run_id, episode").fetchall()
-    db.close()
-    return rows, snapshots
-
-
-def committed(study):
-    """Episodes committed so far; 0 before the study file is ready. Opened read-only, so that
-    polling never creates the file before the simulation does."""
-    try:
-        db = sqlite3.connect(f"{study.as_uri()}?mode=ro", uri=True)
-        return db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
-    except sqlite3.Error:
-        return 0
 
 
 #: Small studies of each loop and task kind: the step loop on an array task, the step loop on an

@@ -5,7 +5,7 @@ The drawing screen (:func:`study.live.inputs.record_drawing`) shows the referenc
 the task's view would draw it; the pen's samples are recorded as mouse events (window pixels,
 their times), with one ``window`` event naming the surface's size, so that the same events give
 the same path again when a later condition reuses them and when the session is replayed. The path
-is the pen-down samples in the symbol's units (the view's pixels undone), resampled in time to
+is the pen-down samples in the task's units (the view's pixels undone), resampled in time to
 the task's points: the i-th point is where the pen was at the share i/(T - 1) of the drawing's
 duration, so the participant's pace is kept, as a demonstration's is.
 """
@@ -34,18 +34,18 @@ def drawing_events(drawing: Drawing, size: tuple[int, int]) -> list[InputEvent]:
     return events
 
 
-def path_of(events: list[InputEvent], n_points: int, to_symbol) -> np.ndarray | None:
-    """The demonstrated path of a drawing's events, (n_points, 2) in the symbol's units, through
-    ``to_symbol(pixels (N, 2), size) -> (N, 2)``; None for a drawing too short to be one (fewer
-    than two samples, or no time between its first and last)."""
+def path_of(events: list[InputEvent], n_points: int, to_units) -> np.ndarray | None:
+    """The demonstrated path of a drawing's events, (n_points, D) in the task's units (a symbol's,
+    the cup's metres), through ``to_units(pixels (N, 2), size) -> (N, D)``; None for a drawing too
+    short to be one (fewer than two samples, or no time between its first and last)."""
     size = next((tuple(int(v) for v in e.name.split(",")) for e in events if e.device == WINDOW), None)
     samples = np.array([(e.time, *(float(v) for v in e.name.split(","))) for e in events if e.device == "mouse"])
     if size is None or len(samples) < 2 or samples[-1, 0] <= samples[0, 0]:
         return None
     share = (samples[:, 0] - samples[0, 0]) / (samples[-1, 0] - samples[0, 0])
-    points = to_symbol(samples[:, 1:], size)
+    points = to_units(samples[:, 1:], size)
     at = np.linspace(0.0, 1.0, n_points)
-    return np.column_stack([np.interp(at, share, points[:, d]) for d in range(2)])
+    return np.column_stack([np.interp(at, share, points[:, d]) for d in range(points.shape[1])])
 
 
 class DrawnDemonstrations(Demonstrations):

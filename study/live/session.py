@@ -584,7 +584,7 @@ class Session:
         """One drawing of the task's reference, until it is long enough to be a path."""
         size = self.window.surface.get_size()
         reference = task.to_pixels(task.reference, size)
-        prompt = f"# Draw the blue symbol ({episode + 1} of {job.episodes})"
+        prompt = f"# Draw the blue {task.demonstrated} ({episode + 1} of {job.episodes})"
         place = Place("drawing", self.protocol.conditions[job.condition_index].id, job.stage, job.run, episode,
                       path=reference)
         while True:
@@ -594,7 +594,8 @@ class Session:
             events = drawing_events(drawing, size)
             if path_of(events, task.max_steps, task.from_pixels) is not None:
                 return events
-            prompt = f"# Draw the blue symbol ({episode + 1} of {job.episodes})\nThat was too short: draw it whole."
+            prompt = (f"# Draw the blue {task.demonstrated} ({episode + 1} of {job.episodes})\n"
+                      "That was too short: draw it whole.")
 
     def play_episodes(self, batch: Batch, job: SessionJob, source: LiveSource, condition: ConditionBase) -> None:
         stage = self.protocol.stages[job.stage_index]

@@ -165,6 +165,7 @@ class BallInCup:
 
     name = "ball-in-cup"
     return_label = "return (reward (5.8)-(5.9), −cost)"
+    demonstrated = "path of the cup, seen from the side, in one go"  # the drawing screen's prompt
     state_dim = 20
     obs_dim = 1
     action_dim = 3
@@ -211,6 +212,15 @@ class BallInCup:
     def oracle(self, obs: np.ndarray) -> np.ndarray:
         """The scripted catch at each phase (B, 1); shape (B, 3)."""
         return scripted_catch(self.times(obs[:, 0]))
+
+    def to_pixels(self, offsets: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        """Where the drawing screen shows cup offsets (…, 3), on a surface of ``size``
+        (:func:`tasks.ball_in_cup.view.to_pixels`): a live demonstration is drawn there."""
+        return view.to_pixels(offsets, size, REACH)
+
+    def from_pixels(self, pixels: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        """The cup offsets a drawing's pixels mean, in the side view's plane."""
+        return view.from_pixels(pixels, size, REACH)
 
     def world(self, n_runs: int) -> BallInCupWorld:
         """B = ``n_runs`` runs, each at rest with its ball hanging still."""

@@ -1,9 +1,14 @@
-"""The participant's view of ball in a cup: the cup, its string and the ball, drawn from the state.
+"""The participant's view of ball in a cup: the cup, its string and the ball, drawn from the state;
+and the drawing screen's frame, where a live participant demonstrates the cup's path.
 
 Two panels: the side (x to the right, z up), where the swing is seen, and the front, as the
 thesis's teacher sat "in front of the robot" (y to the right as the teacher sees it, z up),
 where depth is lost. The arm is drawn as a grey line from its base to the cup's bottom; the
 cup as its wall's outline along its axis, the rim's plane in blue.
+
+A demonstration is drawn in the side view of the cup's offsets from rest (:func:`to_pixels`):
+forward to the right, up the screen, the reach's square filling the surface's shorter side; the
+drawing moves the cup in that plane, never sideways.
 """
 
 from __future__ import annotations
@@ -54,3 +59,18 @@ def draw(surface: Any, state: np.ndarray, constants: BallInCupConstants) -> None
         pygame.draw.line(surface, RIM_LINE, pixel(rim + side), pixel(rim - side), 1)
         radius = max(2, int(min(panel[2], panel[3]) / SPAN * constants.ball_radius))
         pygame.draw.circle(surface, BALL_COLOUR, [int(v) for v in pixel(ball)], radius)
+
+
+def to_pixels(offsets: np.ndarray, size: tuple[int, int], reach: float) -> np.ndarray:
+    """Cup offsets (…, 3) in metres to the drawing screen's pixels (…, 2): x to the right, z up,
+    the square of ±``reach`` centred on a surface of ``size``."""
+    scale = min(size) / (2 * reach)
+    return np.stack([size[0] / 2 + scale * offsets[..., 0], size[1] / 2 - scale * offsets[..., 2]], axis=-1)
+
+
+def from_pixels(pixels: np.ndarray, size: tuple[int, int], reach: float) -> np.ndarray:
+    """The offsets (…, 3) a drawing's pixels (…, 2) mean: :func:`to_pixels` undone, y = 0."""
+    pixels = np.asarray(pixels, dtype=float)
+    scale = min(size) / (2 * reach)
+    x, z = (pixels[..., 0] - size[0] / 2) / scale, (size[1] / 2 - pixels[..., 1]) / scale
+    return np.stack([x, np.zeros_like(x), z], axis=-1)

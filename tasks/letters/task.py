@@ -107,6 +107,7 @@ class Letters:
 
     arm: ClassVar[Arm]
     return_label = "return (−error to the symbol after time warping)"
+    demonstrated = "symbol"  # what a live participant draws: the drawing screen's prompt
     dt = 0.05  # s per point of the stroke
     obs_dim = 1
     action_dim = 2
