@@ -470,9 +470,23 @@ def test_a_participant_draws_the_demonstrations_then_corrects_the_letter_and_the
     assert all(r.matches for r in replay_study(result.path, report=lambda line: None))
 
 
-def test_a_condition_that_needs_a_demonstration_after_each_episode_is_refused_live_before_any_file(tmp_path):
+def test_a_participant_watches_each_stroke_then_draws_once_more_and_the_session_replays(tmp_path):
     more = LETTERS.replace(INSTRUCTIONS, '[[conditions]]\nid = "demos"\nlabel = "More demonstrations"\n'
-                                         'learner = "imitation"\n\n' + INSTRUCTIONS)
-    with pytest.raises(SessionError, match="condition demos: live sessions cannot yet take a demonstration after each"):
-        letters_session(tmp_path, more)
-    assert not (tmp_path / "out").exists()
+                                         'learner = "imitation"\nepisodes = 2\n\n' + INSTRUCTIONS)
+    result = letters_session(tmp_path, more)
+    store = Store.open(result.path)
+    episodes, events, ids = store.episodes(), store.events(), store.run_ids()
+    teaching = {key: i for key, i in ids.items() if key[2] == 2}
+    run = teaching[next(key for key in teaching if key[1] == 0)]  # the demos condition's run
+    drawn = [store.trace(run, e)["feedback"] for e in range(2)]
+    strokes = [store.trace(run, e)["action"] for e in range(2)]
+    store.close()
+    assert result.status == "finished"
+    assert ((episodes.stage == "teaching") & (episodes.condition == "demos")).sum() == 2
+    windows = events[(events.device == "window")]
+    assert len(windows) == 2 + 2 + 2  # the demonstration stage's two drawings per condition seen, and one per stroke
+    assert not np.allclose(strokes[0], strokes[1])  # the second stroke fits one more drawing
+    assert all(np.abs(d).max() > 0 for d in drawn)  # each stroke's drawing is recorded with it
+    assert all(r.matches for r in replay_study(result.path, report=lambda line: None))
+
+

@@ -171,8 +171,11 @@ def input_map(kind: SignalKind, task, hold: str = "once", device: str = "keyboar
     elif kind == "operation":
         bindings = {k.key: Binding(k.dimension, float(k.value), k.meaning) for k in task.operation_keys}
         hold = "repeat"
+    elif kind == "demonstration":
+        bindings = {}  # the participant demonstrates with the mouse, on the drawing screen
     else:
-        raise ValueError(f"no key map for a {kind!r} signal; valid signals are correction, evaluation, operation")
+        raise ValueError(f"no key map for a {kind!r} signal; valid signals are correction, evaluation, operation, "
+                         "demonstration")
     return InputMap(kind, task.action_dim, bindings, hold, device, names=names, correction=correction)
 
 

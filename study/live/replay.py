@@ -3,7 +3,8 @@
 Each run is rebuilt from the study file: its job (from the session's participant index and
 number), a :class:`~study.running.batch.Batch` of one, and a :class:`ReplaySource` that re-delivers
 the run's recorded input events at the control steps where they were applied, through the same
-:class:`~study.live.mapping.Mapper` as the live session (a demonstration's, its drawing's path,
+:class:`~study.live.mapping.Mapper` as the live session (a demonstration's, or the one drawn after
+each episode of a condition of more demonstrations, its drawing's path,
 :mod:`study.live.demonstrations`); the teacher's placements of the task's
 object (``place`` events, :mod:`study.live.placing`) are re-applied to the state before their
 steps, as live. The episodes run headless and as fast
@@ -76,9 +77,8 @@ class ReplaySource:
         self.mapper.restore(snapshot)
 
 
-def drawn(protocol, events: dict[int, list[InputEvent]]) -> DrawnDemonstrations:
-    """A demonstration run's drawings, each episode's path from its recorded mouse events."""
-    shown = protocol.demonstrated_task()
+def drawn(shown, events: dict[int, list[InputEvent]]) -> DrawnDemonstrations:
+    """A run's drawings of the task ``shown``, each episode's path from its recorded mouse events."""
     source = DrawnDemonstrations(shown.max_steps, shown.action_dim)
     source.drawn = {episode: path_of(recorded, shown.max_steps, shown.from_pixels) for episode, recorded in events.items()}
     return source
@@ -143,7 +143,9 @@ def replay_study(path: str | Path, participant: str | None = None, show: bool = 
                     if job.evaluates is not None:
                         source = None
                     elif job.stage == "demonstration":
-                        source = drawn(protocol, store.run_events(run_id))
+                        source = drawn(protocol.demonstrated_task(), store.run_events(run_id))
+                    elif condition.kind.signal == "demonstration":  # a demonstration after each episode
+                        source = drawn(task, store.run_events(run_id))
                     else:
                         source = ReplaySource(condition_keymap(condition, task), store.run_events(run_id))
                     batch = build_batch(protocol, [job], [run_id], source=source)

@@ -43,6 +43,7 @@ starts an episode and during it (:mod:`study.live.placing`).
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import sys
@@ -240,10 +241,6 @@ def run_session(protocol_path: str | Path, participant: str, out_dir: str | Path
     options = options or SessionOptions()
     protocol_file = load(protocol_path)
     protocol = protocol_file.protocol
-    demonstrating = [c.id for c in protocol.conditions if c.kind.signal == "demonstration"]
-    if demonstrating:  # before any file is made
-        raise SessionError(f"condition {demonstrating[0]}: live sessions cannot yet take a demonstration after each "
-                           "episode (the imitation learner); its simulated participants can: study simulate")
     roster = Roster.load(roster_dir)
     index = roster_index(roster, participant)
     path = live_path(protocol, out_dir)
@@ -393,6 +390,8 @@ class Session:
             lines.append(condition.instructions)
         if condition.kind.signal is not None:
             lines += ["", "Keys:"] + [f"- {line}" for line in self.keymap(condition).legend()]
+            if condition.kind.signal == "demonstration":
+                lines += ["- the mouse, its button held: draw (ENTER when done, BACKSPACE to start again)"]
             if can_place(self.task):
                 lines += [f"- {line}" for line in placing.legend(self.task)]
             lines += ["- P: pause, Esc: stop the session"]
@@ -542,6 +541,9 @@ class Session:
             self.demonstrate(job, run_id, done, [ids[j.spawn_key] for j in jobs
                                                  if j.stage == "demonstration" and j.position < job.position])
             return
+        if condition.kind.signal == "demonstration":
+            self.watch_and_demonstrate(job, run_id, done)
+            return
         source = LiveSource(self.keymap(condition), self.input, self.options.recogniser, self.options.min_confidence)
         batch = build_batch(self.protocol, [job], [run_id], source=source)
         try:
@@ -571,6 +573,65 @@ class Session:
                 self.committed += 1
         finally:
             batch.close()
+
+    def watch_and_demonstrate(self, job: SessionJob, run_id: int, done: int) -> None:
+        """A condition of more demonstrations (the imitation learner): in each episode the
+        participant watches the arm perform the policy fitted so far, at the task's pace, then
+        draws the path once more; the arm then performs the episode for the record, unpaced (the
+        same movement: the policy is unchanged until the episode's end), and the learner fits the
+        new drawing with the others. Replays rebuild each episode from its drawing's events."""
+        task, condition = self.task, self.protocol.conditions[job.condition_index]
+        source = DrawnDemonstrations(task.max_steps, task.action_dim)
+        batch = build_batch(self.protocol, [job], [run_id], source=source)
+        status = Status(job.stage, condition.label, f"{job.position + 1}/{len(self.order)}",
+                        f"{job.run + 1}/{self.protocol.stages[job.stage_index].runs}")
+        try:
+            resume_recorded(batch, [job], self.store, self.store.run_ids(), {run_id: done})
+            for episode in range(done, job.episodes):
+                status.episode = f"{episode + 1}/{job.episodes}"
+                self.watch(batch, status, Place("episode", condition.id, job.stage, job.run, episode))
+                events = self.draw(task, job, episode)
+                source.drawn[episode] = path_of(events, task.max_steps, task.from_pixels)
+                batch.episode[0] = episode
+                batch.start_episode(0)
+                while not batch.step()[0]:
+                    pass
+                self.store.commit([replace(batch.record(0), events=events)])
+                self.committed += 1
+        finally:
+            batch.close()
+
+    def watch(self, batch: Batch, status: Status, place: Place) -> None:
+        """After SPACE, the run's present policy performs one episode at the task's pace, in a world
+        of its own started as the run's next episode will be (from a copy of its generator), so
+        that watching changes nothing of the run."""
+        task = self.task
+        self.screen("start-episode", f"# Watch\nThe arm performs what it has learned so far (episode {status.episode});"
+                    f" then show it the {task.demonstrated} once more.", place.condition,
+                    footer="Press SPACE to watch")
+        shown = world(task, 1)
+        shown.reset(0, copy.deepcopy(batch.generators[0]))
+        status.seconds = 0.0
+        draw = lambda note="": self.window.show_task(task, shown.states[0], status, None, self.time.now(), note)  # noqa: E731
+        self.clock.start()
+        try:
+            for k in range(task.max_steps):
+                self.clock.tick()
+                here = replace(place, step=k)
+                if self.options.driver is not None:
+                    self.options.driver(here)
+                self.input.poll(k)
+                self.controls(here, draw)
+                _, terminal = shown.step(batch.learner.act(shown.observe()))
+                status.seconds = (k + 1) * task.dt
+                if terminal[0]:
+                    break
+                if self.clock.frame_due():
+                    started = self.options.timer()
+                    draw()
+                    self.clock.drawn(started)
+        finally:
+            shown.close()
 
     def earlier_drawing(self, earlier: list[int], episode: int) -> list[InputEvent] | None:
         """The drawing of this demonstration recorded in an earlier condition, if there is one."""
