@@ -490,3 +490,25 @@ def test_a_participant_watches_each_stroke_then_draws_once_more_and_the_session_
     assert all(r.matches for r in replay_study(result.path, report=lambda line: None))
 
 
+CUP = (Path(__file__).parents[1] / "protocols" / "ch5-fig5-19-ball-in-cup-demo.toml").read_text().replace(
+    'name = "ball-in-cup"', 'name = "ball-in-cup"\nmax_steps = 40').replace("episodes = 100", "episodes = 2").replace("trace_stride = 0", "trace_stride = 1")
+
+
+def test_a_participant_draws_the_cups_path_then_corrects_it_with_the_six_keys_and_the_session_replays(tmp_path):
+    (tmp_path / "roster").mkdir()
+    (tmp_path / "roster" / "participants.tsv").write_text(ROSTER)
+    (tmp_path / "cup.toml").write_text(CUP)
+    keys = ["right", "up", "w", "left", "down", "s"]
+    result = run_session(tmp_path / "cup.toml", "sub-01", tmp_path / "out", tmp_path / "roster",
+                         SessionOptions(log=lambda message: None, pace=False, driver=ScriptedParticipant(
+                             lambda place: tap(keys[place.step // 4 % 6]) if place.step % 4 == 0 else [])))
+    store = Store.open(result.path)
+    episodes, ids = store.episodes(), store.run_ids()
+    demonstration = store.trace(next(i for key, i in ids.items() if key[2] == 1), 0)["action"]
+    feedback = np.concatenate([store.trace(i, e)["feedback"] for key, i in ids.items() if key[2] == 2 for e in range(2)])
+    store.close()
+    assert result.status == "finished"
+    assert (episodes.stage == "demonstration").sum() == 2 and (episodes.stage == "teaching").sum() == 4
+    assert np.abs(demonstration[:, 0]).max() > 0.05 and np.all(demonstration[:, 1] == 0)  # drawn in the side view
+    assert {tuple(np.flatnonzero(row)) for row in feedback if row.any()} == {(0,), (1,), (2,)}  # every axis corrected
+    assert all(r.matches for r in replay_study(result.path, report=lambda line: None))
