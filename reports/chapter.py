@@ -13,7 +13,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
 
-from reports.build import Study, load_study, write_report
+import pandas as pd
+
+from reports import figures, stats
+from reports.build import Study, load_study, value_label, write_report
 from reports.claims import summary_counts
 from reports.format import given, number, pvalue, setting, shown
 from reports.pages import TEMPLATES, page_provenance, write_page
@@ -41,6 +44,8 @@ class Chapter:
         The template that shows those rows on the page.
     comparison_markdown : callable, optional
         ``comparison_markdown(rows)`` -> the lines of the same table in the README's results.
+    overlays : tuple of Overlay
+        The chapter's figures across studies.
     """
 
     number: int
@@ -50,10 +55,60 @@ class Chapter:
     comparison: Callable[[list[dict]], list[dict]] | None = None
     comparison_page: str | None = None
     comparison_markdown: Callable[[list[dict]], list[str]] | None = None
+    overlays: tuple[Overlay, ...] = ()
 
     @property
     def page(self) -> str:
         return f"chapter{self.number}.html"
+
+
+@dataclasses.dataclass(frozen=True)
+class Overlay:
+    """A figure of the chapter that sets conditions of several studies on one axis, as the thesis's
+    Figure 5.21 sets the small cup's curves beside the big cup's.
+
+    Attributes
+    ----------
+    figure : str
+        The thesis's figure number.
+    title : str
+    lines : tuple of (study name, condition id, label)
+        One curve each: the mean over the condition's runs with its 95% bootstrap band.
+    note : str
+        What the figure compares, under it.
+    """
+
+    figure: str
+    title: str
+    lines: tuple[tuple[str, str, str], ...]
+    note: str
+
+    @property
+    def name(self) -> str:
+        return f"figure-{self.figure.replace('.', '-')}"
+
+
+def overlay_figure(overlay: Overlay, studies: dict[str, Study], out_dir: Path) -> dict:
+    """Draw an overlay from the studies given (a line whose study is missing is left out, and
+    named); its figure's files go into ``out_dir/overlays``."""
+    present = [line for line in overlay.lines if line[0] in studies]
+    shown = {"overlay": overlay, "missing": sorted({name for name, _, _ in overlay.lines} - set(studies)), "plot": None}
+    if not present:
+        return shown
+    curves, labels = [], {}
+    for name, condition, label in present:
+        recorded = studies[name].recorded()
+        runs = recorded[recorded["condition"] == condition]
+        if len(runs):
+            key = f"{name}:{condition}"
+            curves.append(stats.learning_curves(runs.assign(condition=key), seed=studies[name].protocol.study.seed))
+            labels[key] = label
+    if curves:
+        first = studies[present[0][0]]
+        plot = figures.learning_curves(pd.concat(curves, ignore_index=True), labels, value_label(first.protocol),
+                                       f"Figure {overlay.figure}: {overlay.title}", first.meta["scale"])
+        shown["plot"] = figures.save(dataclasses.replace(plot, name=overlay.name), out_dir / "overlays", "overlays/")
+    return shown
 
 
 @dataclasses.dataclass(frozen=True)
@@ -376,6 +431,16 @@ def tables_5_markdown(rows: list[dict]) -> list[str]:
     return lines
 
 
+#: Figure 5.21: the interactive methods from scratch with the small cup, beside the big cup's (Figure 5.20).
+CUPS = Overlay("5.21", "ball in a cup from scratch, the big cup and the small cup", tuple(
+    (study, condition, f"{label}, {cup} cup")
+    for study, cup in (("ch5-fig5-20-ball-in-cup-scratch", "big"), ("ch5-fig5-21-ball-in-cup-small", "small"))
+    for condition, label in (("coach", "COACH"), ("guided", "interactive PI²"))),
+    "The thesis sets the means of its users' learning curves with the small cup beside those with the big cup "
+    "(Figure 5.20's): with the small cup the cost fell faster, and the users stayed engaged about 5 roll-outs "
+    "longer. Here both are the simulated teacher's, who is satisfied only once the ball comes down within the "
+    "cup's opening (a smaller opening with the small cup); the cost (5.8)-(5.9) is the same for both cups.")
+
 CHAPTER_3 = Chapter(3, "COACH against TAMER, ACTAMER, SARSA(λ) and teleoperation", [
     ("3.4a", "ch3-fig3-4a-mountaincar-keyboard"), ("3.4b", "ch3-fig3-4b-mountaincar-gestures"),
     ("3.5a", "ch3-fig3-5a-cartpole-keyboard"), ("3.5b", "ch3-fig3-5b-cartpole-keyboard-5x"),
@@ -397,7 +462,7 @@ CHAPTER_5 = Chapter(5, "COACH for movement primitives: writing symbols, PI² on 
     ("5.16", "ch5-fig5-16-viapoint-10dof"), ("5.17", "ch5-fig5-17-viapoint-50dof"),
     ("5.19", "ch5-fig5-19-ball-in-cup-demo"), ("5.20", "ch5-fig5-20-ball-in-cup-scratch"),
     ("5.21", "ch5-fig5-21-ball-in-cup-small"),
-], table_5, tables_5_1_5_2, "tables-5-1-5-2.html.j2", tables_5_markdown)
+], table_5, tables_5_1_5_2, "tables-5-1-5-2.html.j2", tables_5_markdown, (CUPS,))
 #: The chapters that exist, by number.
 CHAPTERS = {3: CHAPTER_3, 4: CHAPTER_4, 5: CHAPTER_5}
 
@@ -453,7 +518,9 @@ def build_chapter(chapter: Chapter, study_files: list[Path], out_dir: Path) -> C
     provenance = page_provenance([study.meta for _, study in studies.values()])
     counts = summary_counts([c for s in sections if s.get("results") for c in s["results"]["claims"]])
     comparison = chapter.comparison(sections) if chapter.comparison else None
+    loaded = {name: study for name, (_, study) in studies.items()}
+    overlays = [overlay_figure(overlay, loaded, out_dir) for overlay in chapter.overlays]
     html = TEMPLATES.get_template("chapter.html.j2").render(
         chapter=chapter, sections=sections, tables=chapter.tables(protocols), comparison=comparison, counts=counts,
-        provenance=provenance)
+        provenance=provenance, overlays=overlays)
     return ChapterPage(chapter, write_page(out_dir, chapter.page, html), sections, comparison)

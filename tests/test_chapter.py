@@ -271,3 +271,21 @@ def test_tables_5_1_and_5_2_put_our_reductions_beside_the_thesis_and_average_the
     assert by[("5.1", "m")]["measured"] is None and by[("5.1", "m")]["absent"] == "not run"
     assert by[("5.2", "a")]["absent"] == "too few episodes at --scale quick"
     assert by[("5.2", "average")]["measured"] is None
+
+
+def test_figure_5_21_sets_the_small_cups_curves_beside_the_big_cups_and_names_a_missing_study(tmp_path):
+    from reports.chapter import CHAPTER_5
+
+    big = write_study("ch5-fig5-20-ball-in-cup-scratch", tmp_path / "big", lambda j, e: e / 100)
+    small = write_study("ch5-fig5-21-ball-in-cup-small", tmp_path / "small", lambda j, e: 1 + e / 100)
+    both = build_chapter(CHAPTER_5, [big, small], tmp_path / "both")
+    drawn = pd.read_csv(tmp_path / "both" / "overlays" / "figure-5-21.csv")
+    means = drawn.groupby("condition")["mean"].first()
+    assert set(means.index) == {f"{study}:{c}" for study in ("ch5-fig5-20-ball-in-cup-scratch", "ch5-fig5-21-ball-in-cup-small")
+                                for c in ("coach", "guided")}
+    assert means["ch5-fig5-21-ball-in-cup-small:coach"] == pytest.approx(1.0)
+    assert means["ch5-fig5-20-ball-in-cup-scratch:guided"] == pytest.approx(0.0)
+    page = both.page.read_text()
+    assert "Figure 5.21: ball in a cup from scratch" in page and "overlays/figure-5-21.svg" in page
+    alone = build_chapter(CHAPTER_5, [big], tmp_path / "alone").page.read_text()
+    assert "Not recorded: <code>ch5-fig5-21-ball-in-cup-small</code>" in alone
