@@ -372,7 +372,9 @@ THESIS_TABLES_5 = {
             "l": ThesisErrors(0.284, 0.096, 0.6620, 0.182, 0.3662), "m": ThesisErrors(1.287, 0.127, 0.9013, 0.967, 0.2486),
             "p": ThesisErrors(0.174, 0.109, 0.3736, 0.159, 0.0862), "s": ThesisErrors(1.206, 0.216, 0.8209, 0.796, 0.3400)},
 }
-THESIS_AVERAGES_5 = {"5.1": (0.7983, 0.40), "5.2": (0.844, 0.307)}
+#: Each table's averages: COACH's reduction after five episodes, five more demonstrations', and
+#: COACH's after its first episode ("decreased 73%", "53.8%").
+THESIS_AVERAGES_5 = {"5.1": (0.7983, 0.40, 0.73), "5.2": (0.844, 0.307, 0.538)}
 #: The study of each row: its table, and the arm that writes.
 TABLES_5_ARMS = {"5.1": "3dof", "5.2": "6dof"}
 
@@ -384,15 +386,15 @@ def letters_study(table: str, symbol: str) -> str:
 
 def errors_row(section: dict) -> dict | None:
     """Our side of a row: the mean over participants of the demonstrations' policy's error (the
-    more-demonstrations condition's first stroke), COACH's at its fifth stroke, and the ten
-    demonstrations' (that condition's sixth), each minus the return; the reductions against the
-    first. None where the runs are shorter (the quick scale's)."""
+    more-demonstrations condition's first stroke), COACH's at its fifth stroke and at its first,
+    and the ten demonstrations' (that condition's sixth), each minus the return; the reductions
+    against the first. None where the runs are shorter (the quick scale's)."""
     curves = section["results"]["mean_curves"] if section["results"] else None
     if not curves or len(curves.get("demos", ())) < 6 or len(curves.get("coach", ())) < 5:
         return None
-    demos, coach, more = -curves["demos"][0], -curves["coach"][4], -curves["demos"][5]
+    demos, coach, first, more = -curves["demos"][0], -curves["coach"][4], -curves["coach"][0], -curves["demos"][5]
     return {"demos": demos, "coach": coach, "coach_reduction": 1 - coach / demos, "more": more,
-            "more_reduction": 1 - more / demos}
+            "more_reduction": 1 - more / demos, "first_reduction": 1 - first / demos}
 
 
 def tables_5_1_5_2(sections: list[dict]) -> list[dict]:
@@ -412,7 +414,7 @@ def tables_5_1_5_2(sections: list[dict]) -> list[dict]:
                          "participants": None if ours is None else who(section["results"]["participants"], section)})
         given_rows = [m for m in measured if m is not None]
         average = None if not given_rows else {key: sum(m[key] for m in given_rows) / len(given_rows)
-                                               for key in ("coach_reduction", "more_reduction")}
+                                               for key in ("coach_reduction", "more_reduction", "first_reduction")}
         rows.append({"table": table, "symbol": "average", "thesis": THESIS_AVERAGES_5[table], "measured": average,
                      "absent": "no symbol measured", "participants": f"{len(given_rows)} of {len(symbols)} symbols"})
     return rows
@@ -421,13 +423,15 @@ def tables_5_1_5_2(sections: list[dict]) -> list[dict]:
 def tables_5_markdown(rows: list[dict]) -> list[str]:
     """Tables 5.1 and 5.2 beside ours (:func:`tables_5_1_5_2`), as the chapter page shows them."""
     lines = ["", "| Tables 5.1, 5.2: symbol | COACH: error decreased, thesis | ours | more demonstrations: decreased, "
-             "thesis | ours | participants |", "|---|---|---|---|---|---|"]
+             "thesis | ours | COACH, first episode: thesis | ours | participants |", "|---|---|---|---|---|---|---|---|"]
     for row in rows:
         thesis, m = row["thesis"], row["measured"]
-        theirs = thesis if row["symbol"] == "average" else (thesis.coach_reduction, thesis.more_reduction)
-        ours = (row["absent"],) * 2 if m is None else (shown(m["coach_reduction"], True), shown(m["more_reduction"], True))
+        theirs = thesis if row["symbol"] == "average" else (thesis.coach_reduction, thesis.more_reduction, None)
+        keys = ("coach_reduction", "more_reduction", "first_reduction")
+        ours = (row["absent"],) * 3 if m is None else tuple(shown(m[key], True) for key in keys)
+        first = "" if theirs[2] is None else shown(theirs[2], True)
         lines.append(f"| {row['table']}, {row['symbol']} | {shown(theirs[0], True)} | {ours[0]} | "
-                     f"{shown(theirs[1], True)} | {ours[1]} | {row['participants'] or ''} |")
+                     f"{shown(theirs[1], True)} | {ours[1]} | {first} | {ours[2]} | {row['participants'] or ''} |")
     return lines
 
 

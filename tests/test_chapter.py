@@ -263,10 +263,11 @@ def test_tables_5_1_and_5_2_put_our_reductions_beside_the_thesis_and_average_the
     rows = tables_5_1_5_2([a, c, short])
     by = {(r["table"], r["symbol"]): r for r in rows}
     assert by[("5.1", "a")]["measured"] == pytest.approx(
-        {"demos": 1.0, "coach": 0.1, "coach_reduction": 0.9, "more": 0.5, "more_reduction": 0.5})
+        {"demos": 1.0, "coach": 0.1, "coach_reduction": 0.9, "more": 0.5, "more_reduction": 0.5, "first_reduction": 0.5})
     assert by[("5.1", "a")]["thesis"] == THESIS_TABLES_5["5.1"]["a"]
     assert by[("5.1", "average")]["measured"] == pytest.approx({"coach_reduction": (0.9 + 0.5) / 2,
-                                                               "more_reduction": (0.5 + 0.0) / 2})
+                                                               "more_reduction": (0.5 + 0.0) / 2,
+                                                               "first_reduction": (0.5 + 0.5) / 2})
     assert by[("5.1", "average")]["participants"] == "2 of 6 symbols"
     assert by[("5.1", "m")]["measured"] is None and by[("5.1", "m")]["absent"] == "not run"
     assert by[("5.2", "a")]["absent"] == "too few episodes at --scale quick"
