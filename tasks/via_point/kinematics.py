@@ -20,7 +20,10 @@ something, are pybullet's.
 current angles, as 5.3.1 asks, so its answer is the solution near them: damped least squares,
 Δa = Jᵀ(JJᵀ + μ²I)⁻¹(X̃ - FK(a)) (Wampler 1986; Buss 2004, "Introduction to inverse kinematics
 with Jacobian transpose, pseudoinverse and damped least squares methods"), μ = 0.01, at most 50
-iterations or until the error is below 10⁻⁶.
+iterations or until the error is below 10⁻⁶. A target beyond the arm's reach (farther than 1
+from the base) is first brought to the nearest point within it, along its direction: iterated
+toward the unreachable point itself, the least squares swing a nearly straight arm about
+(measured: the tip thrown to the far side of the base within a step).
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ import numpy as np
 DAMPING = 0.01
 #: Iterations of the inverse kinematics, and the end effector's error at which it stops.
 IK_ITERATIONS, IK_TOLERANCE = 50, 1e-6
+#: How far the end effector reaches from the base: the arm's length.
+REACH = 1.0
 
 
 def goal_angles(dofs: int) -> np.ndarray:
@@ -64,6 +69,8 @@ def inverse(target: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """Angles near ``angles`` (..., D) that put the end effector at ``target`` (..., 2), by damped
     least squares (module notes); a target out of reach gives the nearest reachable pose."""
     angles = np.array(angles, dtype=float)
+    distance = np.linalg.norm(target, axis=-1, keepdims=True)
+    target = target * np.minimum(1.0, REACH / np.maximum(distance, np.finfo(float).tiny))
     for _ in range(IK_ITERATIONS):
         error = target - end_effector(angles)
         moving = np.linalg.norm(error, axis=-1, keepdims=True) >= IK_TOLERANCE  # an arm there stops, as alone
@@ -73,3 +80,16 @@ def inverse(target: np.ndarray, angles: np.ndarray) -> np.ndarray:
         jjt = j @ np.swapaxes(j, -1, -2) + DAMPING ** 2 * np.eye(2)
         angles += np.where(moving, (np.swapaxes(j, -1, -2) @ np.linalg.solve(jjt, error[..., None]))[..., 0], 0.0)
     return angles
+
+
+def effector_motion(angles: np.ndarray, velocities: np.ndarray,
+                    accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The end effector's position, velocity and acceleration, each (..., 2), for the joints'
+    (..., D): the k-th link, 1/D long at φ_k = a_1 + … + a_k, adds (-sin φ_k, cos φ_k) φ̇_k / D to
+    the velocity and ((-sin φ_k, cos φ_k) φ̈_k - (cos φ_k, sin φ_k) φ̇_k²) / D to the acceleration."""
+    headings, turning, turning_faster = (np.cumsum(x, axis=-1) for x in (angles, velocities, accelerations))
+    along = np.stack([np.cos(headings), np.sin(headings)], axis=-1) / angles.shape[-1]
+    across = np.stack([-along[..., 1], along[..., 0]], axis=-1)
+    velocity = (across * turning[..., None]).sum(axis=-2)
+    acceleration = (across * turning_faster[..., None] - along * turning[..., None] ** 2).sum(axis=-2)
+    return along.sum(axis=-2), velocity, acceleration
