@@ -90,9 +90,10 @@ class FeedbackKey:
     key : str
         pygame key name, as accepted by ``pygame.key.key_code`` (``"left"``, ``"a"``).
     dimension : int
-        Index of the action dimension the correction moves.
+        Index of the feedback channel the correction is on: the action dimension it moves, or in a
+        task corrected in its task space (:class:`TaskSpaceTask`) the task-space axis.
     sign : int
-        +1 asks for more of that action ("more force"), -1 for less.
+        +1 asks for more of that action ("more force") or axis, -1 for less.
     meaning : str
         What the participant is told the key means.
     """
@@ -235,6 +236,52 @@ class DirectedTask(Task, Protocol):
     def correction(self, obs: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """The corrections h in {-1, 0, +1}, shape (B, action_dim), that move the effector toward
         ``direction`` (shape (2,), in the view) in observations of shape (B, obs_dim)."""
+
+
+class EffectorTask(Task, Protocol):
+    """A task whose simulated teacher watches its effector: per task-space axis, it compares where
+    the effector is with where the task's reference movement has it at the same moment, as a
+    person who sees the arm (and not its forcing terms) does (the via-point arms, 5.5.2)."""
+
+    def effector(self, obs: np.ndarray) -> np.ndarray:
+        """Where the effector is in observations (B, obs_dim); shape (B, K), K task-space axes."""
+
+    def reference_effector(self, obs: np.ndarray) -> np.ndarray:
+        """Where the reference movement has the effector at the same moment; shape (B, K)."""
+
+
+class TaskSpaceTask(EffectorTask, Protocol):
+    """A task corrected in its task space while it acts in another (its joints): a correction is
+    one sign per task-space axis (its feedback keys' dimensions), which the learner maps onto the
+    actions through the task (Algorithm 5.2, :meth:`action_error`)."""
+
+    feedback_dim: int  # task-space axes, the channels of a correction
+    feedback_names: tuple[str, ...]  # one short name per axis, for the participant's window
+
+    def action_error(self, obs: np.ndarray, error: np.ndarray) -> np.ndarray:
+        """The actions' error (B, action_dim) that moves the effector by ``error`` (B, K), a
+        desired change in the task space, in observations (B, obs_dim)."""
+
+
+def watches_effector(task: Task) -> bool:
+    """Whether the task's simulated teacher judges its effector (:class:`EffectorTask`)."""
+    return callable(getattr(task, "reference_effector", None))
+
+
+def corrects_in_task_space(task: Task) -> bool:
+    """Whether the task's corrections are in a task space other than its actions (:class:`TaskSpaceTask`)."""
+    return callable(getattr(task, "action_error", None))
+
+
+def feedback_dim(task: Task) -> int:
+    """The channels of a correction: the task-space axes of a :class:`TaskSpaceTask`, else the
+    action dimensions."""
+    return task.feedback_dim if corrects_in_task_space(task) else task.action_dim
+
+
+def feedback_names(task: Task) -> tuple[str, ...]:
+    """The names of the channels of a correction (:func:`feedback_dim`)."""
+    return task.feedback_names if corrects_in_task_space(task) else action_names(task)
 
 
 class PlaceableTask(Task, Protocol):

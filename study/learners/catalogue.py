@@ -23,6 +23,7 @@ from study.learners import actamer, coach, imitation, sarsa, tamer
 from study.learners.dribbling_hybrid import HybridCoach
 from study.learners.policy_search import cem, hybrids, pi2, pibb
 from tasks import Task
+from tasks.base import corrects_in_task_space, feedback_dim
 
 Rows = Mapping[str, Mapping[str, Any]]
 
@@ -115,26 +116,42 @@ class TeleoperationParams:
     """Teleoperation has no learner, hence no parameters: the participant's keys are the action."""
 
 
+def _coach(p: coach.CoachParams, c: Context) -> coach.Coach:
+    """COACH on the task's actions, or, on a task corrected in its task space, Algorithm 5.2's
+    (:class:`~study.learners.coach.TaskSpaceCoach`)."""
+    if corrects_in_task_space(c.task):
+        return coach.TaskSpaceCoach(p, c.features, c.credit, c.n_runs, c.task.action_dim, c.task.action_error,
+                                    c.task.obs_dim)
+    return coach.Coach(p, c.features, c.credit, c.n_runs)
+
+
+def correction_dims(kind: LearnerKind, task: Task) -> int:
+    """How many values a learner's per-correction-channel parameter (COACH's ``e``) gives: the
+    task-space axes of a task corrected in its task space, else as its other per-dimension ones."""
+    return feedback_dim(task) if corrects_in_task_space(task) else kind.action_dims(task)
+
+
 def _sarsa(p: sarsa.SarsaParams, c: Context) -> sarsa.Sarsa:
     return sarsa.Sarsa(p, c.features, c.task.discrete_actions, c.n_runs, c.task.max_steps)
 
 
 def _sequential(p: hybrids.HybridParams, c: Context) -> hybrids.SequentialCoachSearch:
     return hybrids.SequentialCoachSearch(p, c.features, c.credit, c.task.action_low, c.task.action_high, c.n_runs,
-                                         c.advised_episodes)
+                                         c.advised_episodes, _coach(p, c))
 
 
 def _guided_pi2(p: hybrids.GuidedPi2Params, c: Context) -> hybrids.GuidedPi2:
-    return hybrids.GuidedPi2(p, c.features, c.credit, c.task.action_low, c.task.action_high, c.n_runs, c.task.max_steps)
+    return hybrids.GuidedPi2(p, c.features, c.credit, c.task.action_low, c.task.action_high, c.n_runs, c.task.max_steps,
+                             _coach(p, c))
 
 
 def _simultaneous(p: hybrids.HybridParams, c: Context) -> hybrids.SimultaneousCoachSearch:
-    return hybrids.SimultaneousCoachSearch(p, c.features, c.credit, c.task.action_low, c.task.action_high, c.n_runs)
+    return hybrids.SimultaneousCoachSearch(p, c.features, c.credit, c.task.action_low, c.task.action_high, c.n_runs,
+                                           _coach(p, c))
 
 
 LEARNERS: dict[str, LearnerKind] = {
-    "coach": LearnerKind(coach.CoachParams, "correction", lambda p, c: coach.Coach(p, c.features, c.credit, c.n_runs),
-                         own_row("coach"), imitates=True),
+    "coach": LearnerKind(coach.CoachParams, "correction", _coach, own_row("coach"), imitates=True),
     "tamer": LearnerKind(tamer.TamerParams, "evaluation",
                          lambda p, c: tamer.Tamer(p, c.features, c.credit, c.task.discrete_actions, c.n_runs),
                          from_sarsa("alpha"), discrete=True),

@@ -27,6 +27,7 @@ All arrays carry a leading run axis B, so N simulated participants learn in one 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated, Literal
 
 import numpy as np
@@ -79,24 +80,35 @@ class Coach:
     credit : array, shape (n,)
         Credits from :func:`study.credit.credits` for the control period at hand.
     n_runs : int
+    action_dim : int, optional
+        D, when the corrections are not on the actions (:class:`TaskSpaceCoach`); else one action
+        dimension per value of e.
     """
 
-    def __init__(self, params: CoachParams, features: RBFGrid, credit: np.ndarray, n_runs: int):
+    def __init__(self, params: CoachParams, features: RBFGrid, credit: np.ndarray, n_runs: int,
+                 action_dim: int | None = None):
         self.params = params
         self.features = features
         self.credit = credit
         self.e = np.asarray(params.e, dtype=float)
-        shape = (n_runs, len(self.e), features.n_features)
-        self.w = np.zeros(shape)  # policy weights: P starts at 0 everywhere (3.3)
+        shape = (n_runs, len(self.e), features.n_features)  # one row of H per channel of h
+        self.w = np.zeros((n_runs, action_dim or len(self.e), features.n_features))  # P starts at 0 (3.3)
         self.v = np.zeros(shape)  # human-model weights
         self.h_mean = np.zeros(shape[:2])  # the "average" ablation's H
-        self.history = History(n_runs, len(credit), features=(features.n_features,))
+        self.history = self._history(n_runs)
+
+    def _history(self, n_runs: int) -> History:
+        """What credit needs of past steps: their features."""
+        return History(n_runs, len(self.credit), features=(self.features.n_features,))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """P(s) for a batch of observations, shape (B, n) -> (B, D); remembers f(s) for credit."""
         f = self.features(obs)
-        self.history.push(features=f)
+        self._remember(obs, f)
         return (self.w * f[:, None, :]).sum(axis=-1)
+
+    def _remember(self, obs: np.ndarray, f: np.ndarray) -> None:
+        self.history.push(features=f)
 
     def learn(self, step: Step) -> None:
         """Apply the corrections h = ``step.signal`` (shape (B, D), entries in {-1, 0, 1})."""
@@ -106,10 +118,18 @@ class Coach:
             return
         f = self.history.credited("features", self.credit)[:, None, :]  # f_cred (3.9)
         rate = self._update_human_model(h, given, f)
+        self.w += self._step(rate, h, f)
+
+    def _step(self, rate: np.ndarray, h: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Δw = α·h·e·f_cred (3.4), the per-state step's over ‖f_cred‖²/m; rate and h (B, D), f_cred (B, 1, F)."""
         if self.params.per_state_step:
-            share = self.history.credit_in_episode(self.credit)[:, None]
-            rate = rate * share / np.maximum((f * f).sum(axis=-1), np.finfo(float).tiny)
-        self.w += (rate * h * self.e)[:, :, None] * f
+            rate = rate * self._per_state(f)
+        return (rate * h * self.e)[:, :, None] * f
+
+    def _per_state(self, f: np.ndarray) -> np.ndarray:
+        """m/‖f_cred‖², shape (B, 1): the per-state step's factor (``per_state_step``)."""
+        share = self.history.credit_in_episode(self.credit)[:, None]
+        return share / np.maximum((f * f).sum(axis=-1), np.finfo(float).tiny)
 
     def _update_human_model(self, h: np.ndarray, given: np.ndarray, f: np.ndarray) -> np.ndarray:
         """Update H where a correction was given (3.8) and return the rate α per dimension (3.1)."""
@@ -146,3 +166,46 @@ class Coach:
 
     def restore(self, run: int, snapshot: dict[str, np.ndarray]) -> None:
         self.w[run], self.v[run], self.h_mean[run] = snapshot["w"], snapshot["v"], snapshot["h_mean"]
+
+
+class TaskSpaceCoach(Coach):
+    """COACH for a policy in the joint space corrected in the task space (Algorithm 5.2).
+
+    h is one sign per task-space axis, and so are e, β's model H and the rate α(z); the policy is
+    over the task's actions. A correction's error in the task space, error_X = h·e·α(z) (5.5,
+    line 21), becomes the actions' error through the task's kinematics (lines 22-24,
+    :meth:`tasks.base.TaskSpaceTask.action_error`) at the credited observation, the observations
+    of the steps the delay may have meant weighted as their features are (line 17: the expected
+    joints under the delay's density), and Δw = error_q·Φ^cred (line 25).
+
+    Parameters
+    ----------
+    action_error : callable
+        The task's ``action_error(obs (B, n), error (B, K)) -> (B, D)``.
+    obs_dim : int
+    Others as :class:`Coach`, ``action_dim`` required.
+    """
+
+    def __init__(self, params: CoachParams, features: RBFGrid, credit: np.ndarray, n_runs: int, action_dim: int,
+                 action_error: Callable[[np.ndarray, np.ndarray], np.ndarray], obs_dim: int):
+        self.obs_dim = obs_dim
+        self.action_error = action_error
+        super().__init__(params, features, credit, n_runs, action_dim)
+
+    def _history(self, n_runs: int) -> History:
+        """Features and observations: the credited observation is where the correction is mapped."""
+        return History(n_runs, len(self.credit), features=(self.features.n_features,), obs=(self.obs_dim,))
+
+    def _remember(self, obs: np.ndarray, f: np.ndarray) -> None:
+        self.history.push(features=f, obs=obs)
+
+    def _step(self, rate: np.ndarray, h: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Δw = error_q·Φ^cred, error_q the task's map of error_X = h·e·α (B, K) at the credited
+        observation; the per-state step divides the actions' error, not error_X, by ‖f_cred‖²/m, so
+        that error_X is how far the correction moves the effector at the corrected moment."""
+        share = self.history.credit_in_episode(self.credit)[:, None]  # the credit's weight on the episode
+        obs = self.history.credited("obs", self.credit) / np.maximum(share * self.credit.sum(), np.finfo(float).tiny)
+        error = self.action_error(obs, rate * h * self.e)
+        if self.params.per_state_step:
+            error = error * self._per_state(f)
+        return error[:, :, None] * f

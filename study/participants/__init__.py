@@ -21,12 +21,13 @@ from study.participants.demonstrator import DemonstratorParams, SimulatedDemonst
 from study.participants.gesture import GestureChannel, GestureModel
 from study.participants.teachers import (
     CorrectiveTeacher,
+    EffectorTeacher,
     EvaluativeTeacher,
     TeacherModel,
 )
 from study.participants.teleoperator import OperatorModel, SimulatedTeleoperator
 from tasks import Task, control_period
-from tasks.base import internal_model
+from tasks.base import feedback_dim, internal_model, watches_effector
 
 
 def simulated_participants(signal: SignalKind | None, task: Task, n_runs: int, *, teacher: TeacherModel | None = None,
@@ -51,6 +52,8 @@ def simulated_participants(signal: SignalKind | None, task: Task, n_runs: int, *
         Feedback goes through a simulated gesture recogniser with this model.
     oracle : callable, optional
         The teacher's P_T, observations (B, n) to actions (B, D); the task's oracle when left out.
+        A task whose teacher watches its effector (:class:`tasks.base.EffectorTask`) takes none:
+        its corrective teacher compares the effector with the task's reference movement.
     demonstrator : DemonstratorParams, optional
         How the participants' demonstrations of the task's ``reference`` vary.
     """
@@ -63,14 +66,17 @@ def simulated_participants(signal: SignalKind | None, task: Task, n_runs: int, *
         return SimulatedTeleoperator(operator, task.oracle, task.operation_keys, task.action_dim, task.obs_dim, n_runs,
                                      period, task.max_steps, experience, internal_model(task))
     shape = (task.obs_dim, task.action_dim, n_runs, period, task.max_steps)
-    oracle = oracle or task.oracle
-    if signal == "correction":
-        source = CorrectiveTeacher(teacher, oracle, *shape)
+    if signal == "correction" and watches_effector(task):
+        if oracle is not None:
+            raise ValueError(f"{task.name}'s teacher watches its effector; it cannot follow a learned policy")
+        source = EffectorTeacher(teacher, task.reference_effector, task.effector, *shape, feedback_dim(task))
+    elif signal == "correction":
+        source = CorrectiveTeacher(teacher, oracle or task.oracle, *shape)
     else:
-        source = EvaluativeTeacher(teacher, oracle, *shape, action_low=task.action_low,
+        source = EvaluativeTeacher(teacher, oracle or task.oracle, *shape, action_low=task.action_low,
                                    action_high=task.action_high, actions=task.discrete_actions if discrete else None)
     if gesture is not None:
-        return GestureChannel(source, gesture, period, n_runs, task.max_steps, task.action_dim)
+        return GestureChannel(source, gesture, period, n_runs, task.max_steps, feedback_dim(task))
     return source
 
 

@@ -221,20 +221,48 @@ class CorrectiveTeacher(SimulatedTeacher):
         Wall-clock seconds per control step.
     max_steps : int
         Longest episode, the size of each episode's block of random draws.
+    channels : int, optional
+        The signs per step, when they are not one per action dimension (:class:`EffectorTeacher`).
     """
 
     kind = "correction"
 
     def __init__(self, model: TeacherModel, oracle: Callable[[np.ndarray], np.ndarray], obs_dim: int,
-                 action_dim: int, n_runs: int, period: float, max_steps: int):
-        super().__init__(model, oracle, obs_dim, action_dim, n_runs, period, max_steps, channels=action_dim)
+                 action_dim: int, n_runs: int, period: float, max_steps: int, channels: int | None = None):
+        super().__init__(model, oracle, obs_dim, action_dim, n_runs, period, max_steps, channels=channels or action_dim)
 
     def feedback(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """The corrections h (B, D) for the step just executed with ``action`` in ``obs``."""
+        """The corrections h (B, channels) for the step just executed with ``action`` in ``obs``."""
         return self._signal(obs, action)
 
     def _judge(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         return np.sign(self.oracle(obs) - action)
+
+
+class EffectorTeacher(CorrectiveTeacher):
+    """Corrective teachers who watch the task's effector, not its actions: h = sign(X_T(s) - X(s))
+    per task-space axis, X(s) where the effector is and X_T(s) where the reference movement has
+    it at the same moment (:class:`tasks.base.EffectorTask`); a person sees the arm's hand, not
+    its forcing terms. Attention, mistakes, delay, cap and satisfaction are the corrective
+    teacher's.
+
+    Parameters
+    ----------
+    reference, effector : callable
+        The task's ``reference_effector`` and ``effector``, observations (B, n) to (B, K).
+    channels : int
+        K, the task-space axes.
+    Others as :class:`CorrectiveTeacher`.
+    """
+
+    def __init__(self, model: TeacherModel, reference: Callable[[np.ndarray], np.ndarray],
+                 effector: Callable[[np.ndarray], np.ndarray], obs_dim: int, action_dim: int, n_runs: int,
+                 period: float, max_steps: int, channels: int):
+        super().__init__(model, reference, obs_dim, action_dim, n_runs, period, max_steps, channels)
+        self.effector = effector
+
+    def _judge(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+        return np.sign(self.oracle(obs) - self.effector(obs))
 
 
 def good_actions(target: np.ndarray, action: np.ndarray, low: np.ndarray, high: np.ndarray,

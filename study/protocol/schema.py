@@ -29,7 +29,7 @@ from pydantic import (
 from pydantic import Strict as PydanticStrict
 
 from study.credit import PERSON_DELAY
-from study.learners.catalogue import LEARNERS, LearnerKind
+from study.learners.catalogue import LEARNERS, LearnerKind, correction_dims
 from study.participants.demonstrator import DemonstratorParams
 from study.participants.gesture import GestureModel
 from study.participants.teachers import TeacherModel
@@ -47,6 +47,7 @@ from study.protocol.limits import (
     MAX_SUBSETS,
 )
 from tasks import TASKS, Task, make_task, task_class
+from tasks.base import corrects_in_task_space
 
 Slug = Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9-]*$")]
 TaskName = Literal[tuple(TASKS)]  # type: ignore[valid-type]
@@ -541,11 +542,12 @@ def _check_task_fits(index: int, condition: ConditionBase, task: Task, own_featu
     """The task has what the condition's learner needs from it (a feature map or boxes), and a
     value per action dimension has one for each of the task's (or of what the learner acts on)."""
     kind, where = condition.kind, f"conditions[{index}] ({condition.learner} on {task.name})"
-    dims = kind.action_dims(task)
     for name, value in vars(condition.params).items():
+        dims = correction_dims(kind, task) if name == "e" else kind.action_dims(task)
+        what = "correction channel" if name == "e" and corrects_in_task_space(task) else "action dimension"
         if isinstance(value, tuple) and len(value) != dims:
-            raise ValueError(f"conditions[{index}].params.{name}: {len(value)} values for {dims} action "
-                             f"dimension{'s' * (dims > 1)}; give one per dimension")
+            raise ValueError(f"conditions[{index}].params.{name}: {len(value)} values for {dims} {what}"
+                             f"{'s' * (dims > 1)}; give one per {what.split()[-1]}")
     if kind.features == "features" and not own_features and task.defaults.features is None:
         raise ValueError(f"{where}: {condition.learner} needs a feature map, and {task.name} has no default "
                          "one; give the protocol a [features] table")

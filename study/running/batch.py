@@ -30,6 +30,7 @@ from study.interfaces import (
 )
 from study.running.rollouts import RolloutSchedule
 from tasks import Task
+from tasks.base import feedback_dim
 from tasks.world import world
 
 
@@ -104,7 +105,7 @@ class Batch:
                  "action": np.zeros((*shape, task.action_dim), np.float32),
                  "reward": np.zeros(shape, np.float32)}
         if self.signal_kind == "correction":
-            trace["feedback"] = np.zeros((*shape, task.action_dim), np.int8)
+            trace["feedback"] = np.zeros((*shape, feedback_dim(task)), np.int8)
         elif self.signal_kind == "evaluation":
             trace["feedback"] = np.zeros(shape, np.int8)
         elif self.signal_kind == "demonstration" and self.learner is not None:  # the one after the episode

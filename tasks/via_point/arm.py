@@ -6,7 +6,11 @@ whose end effector must pass (0.5, 0.5) at 300 ms.
 index  observation                                            range
 =====  =====================================================  ======
 0      the DMPs' phase z_t = exp(-α_z t/τ), α_z = -ln 0.01    (0, 1]
+1..D   the joint angles a_1 … a_D (rad)                       any
 =====  =====================================================  ======
+
+The policies' features are of the phase alone (a DMP's basis); the angles are there for what
+watches the arm: the teacher, and the mapping of a correction onto the joints.
 
 Action: each joint's forcing term, the DMPs' g(z_t)ᵀw (5.2): a linear policy over the DMP basis
 of the phase is the DMPs' weights, D × 10. Each joint's DMP is :mod:`tasks.via_point.one_dof`'s
@@ -17,8 +21,30 @@ Reward: minus (5.7) at each step: the joints' squared accelerations at the step'
 shoulder's weighed D times the last joint's, and at the step that ends at 300 ms 10⁸ times the
 squared distance of the end effector (:mod:`tasks.via_point.kinematics`) from (0.5, 0.5).
 
-Keys: none yet (the thesis's users corrected the end effector in the task space, Algorithm 5.2,
-which this platform does not map onto the DMPs' weights yet).
+Keys: RIGHT/LEFT and UP/DOWN move the end effector along ±x and ±y: the thesis's users corrected
+the end effector in the task space (5.5.2), so a correction is one sign per Cartesian axis, and
+the learner maps it onto the joints by Algorithm 5.2 (:meth:`ViaPointArm.action_error`):
+error_X = h·e·α(z) (5.5), X̃ = FK(q_t) + error_X, q̃ = IK(X̃, q_t), error_q = q̃ - q_t.
+
+**From error_q to the forcing terms (a platform choice).** The thesis's policy gives the joint
+angles q_t; ours gives each joint's forcing term, so error_q must become a forcing error. A DMP
+of forcing f has its spring's equilibrium at g + f/(αβ) (τ²ä = α(β(g - a) - τȧ) + f is 0 at rest
+there), so a forcing change Δf moves the point the joint is pulled to by Δf/(αβ): the forcing
+error that pulls each joint by error_q is error_f = αβ·error_q (αβ = 156.25). The joints follow a
+moved equilibrium within about 0.1 s (the spring's ω = √(αβ)/τ = 25 rad/s, critically damped).
+
+COACH's defaults here: e = 0.01 per axis, a hundredth of the arm's length (the platform's; the
+thesis gives none), β = 0.3 (chapter 4's), and the per-state step, so that e·α is how far a
+correction moves the end effector's target at the corrected moment rather than a weight change
+whose effect shrinks with the phase (the DMP basis g(z) = z·ψ̄(z) is small late in the movement).
+e was chosen after looking: with a first 0.05, COACH alone overshot and the cost swung from
+roll-out to roll-out, because a forcing change shows in the position only after the spring's lag
+(its mean delay 2/ω = 0.08 s), over which the teacher keeps correcting; of 0.005, 0.01 and 0.02
+(COACH alone, one run of 40 roll-outs on 10 DoF, joint and Cartesian), 0.01 learned steadiest.
+
+Simulated teacher: it watches the end effector (:meth:`ViaPointArm.effector`) and corrects it
+toward the reference movement's (:meth:`ViaPointArm.reference_effector`) at the same phase, per
+axis: h = sign(X_ref(z) - FK(q)).
 
 Oracle: the forcing terms of a reference movement in the joint space: minimum-jerk from the
 straight arm to the pose the inverse kinematics finds for the via-point (started from half the
@@ -33,7 +59,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from tasks.base import FeatureGrid, LearningDefaults
+from tasks.base import FeatureGrid, FeedbackKey, LearningDefaults
 from tasks.via_point.costs import (
     DURATION,
     VIA_POINT_ARM,
@@ -48,7 +74,9 @@ from tasks.via_point.kinematics import (
     joint_positions,
 )
 from tasks.via_point.one_dof import (
+    ALPHA,
     BASIS_FUNCTIONS,
+    BETA,
     FINAL_PHASE,
     MAX_FORCING,
     acceleration,
@@ -58,6 +86,28 @@ from tasks.via_point.one_dof import (
     rk4_step,
     time_of,
 )
+
+#: COACH's error magnitude per Cartesian axis, in the arm's length units (module notes).
+CORRECTION = 0.01
+#: The keys of the Cartesian corrections, on the channels x (0) and y (1).
+CARTESIAN_KEYS = (
+    FeedbackKey("right", 0, +1, "move the hand to the right"),
+    FeedbackKey("left", 0, -1, "move the hand to the left"),
+    FeedbackKey("up", 1, +1, "move the hand up"),
+    FeedbackKey("down", 1, -1, "move the hand down"),
+)
+#: The observation's bound on the joint angles: none (float32's largest, as Gymnasium's boxes take).
+UNBOUNDED = float(np.finfo(np.float32).max)
+
+
+def via_pose(dofs: int) -> np.ndarray:
+    """The joint angles that put the end effector on the via-point, near half the goal pose."""
+    return inverse(VIA_POINT_ARM, goal_angles(dofs) / 2)
+
+
+def reference_joints(z: np.ndarray, via: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The reference movement's angles, velocities and accelerations at phases z (B,); each (B, D)."""
+    return reference(time_of(np.clip(z, FINAL_PHASE, 1.0))[:, None], via, goal)
 
 
 @dataclass(frozen=True)
@@ -78,12 +128,26 @@ class ViaPointArm:
     dofs: ClassVar[int]
     return_label = "return (−cost (5.7))"
     dt = 0.01  # s per step
-    obs_dim = 1
-    obs_low, obs_high = np.zeros(1), np.ones(1)
-    feedback_keys = ()
+    feedback_keys = CARTESIAN_KEYS
+    feedback_dim = 2
+    feedback_names = ("x", "y")
     operation_keys = ()
     defaults: ClassVar[LearningDefaults] = LearningDefaults(
-        FeatureGrid((phase(np.linspace(0.0, DURATION, BASIS_FUNCTIONS)),), kind="dmp"))
+        FeatureGrid((phase(np.linspace(0.0, DURATION, BASIS_FUNCTIONS)),), kind="dmp"),
+        params={"coach": {"e": (CORRECTION, CORRECTION), "beta": 0.3, "per_state_step": True}},
+    )
+
+    @property
+    def obs_dim(self) -> int:
+        return 1 + self.dofs
+
+    @property
+    def obs_low(self) -> np.ndarray:
+        return np.concatenate([[0.0], np.full(self.dofs, -UNBOUNDED)])
+
+    @property
+    def obs_high(self) -> np.ndarray:
+        return np.concatenate([[1.0], np.full(self.dofs, UNBOUNDED)])
 
     @property
     def state_dim(self) -> int:
@@ -123,7 +187,7 @@ class ViaPointArm:
         return np.zeros((n, self.state_dim))
 
     def observe(self, state: np.ndarray) -> np.ndarray:
-        return phase(state[:, -1:] * self.dt)
+        return np.column_stack([phase(state[:, -1] * self.dt), state[:, : self.dofs]])
 
     def step(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
         """One RK4 step of dt for every joint, the forcing terms held over it."""
@@ -146,29 +210,45 @@ class ViaPointArm:
 
     @cached_property
     def via_pose(self) -> np.ndarray:
-        """The joint angles that put the end effector on the via-point, near half the goal pose."""
-        return inverse(VIA_POINT_ARM, self.goal / 2)
+        return via_pose(self.dofs)
 
     def oracle(self, obs: np.ndarray) -> np.ndarray:
-        """The reference movement's forcing terms at each phase (B, 1); shape (B, D)."""
-        t = time_of(np.clip(obs[:, 0], FINAL_PHASE, 1.0))[:, None]
-        a, v, acc = reference(t, self.via_pose, self.goal)
-        return forcing_of(a, v, acc, self.goal)
+        """The reference movement's forcing terms at each phase; shape (B, D)."""
+        return forcing_of(*reference_joints(obs[:, 0], self.via_pose, self.goal), self.goal)
+
+    def effector(self, obs: np.ndarray) -> np.ndarray:
+        """The end effector, (B, 2), of the observed angles."""
+        return end_effector(obs[:, 1:])
+
+    def reference_effector(self, obs: np.ndarray) -> np.ndarray:
+        """The reference movement's end effector at each observed phase; shape (B, 2)."""
+        return end_effector(reference_joints(obs[:, 0], self.via_pose, self.goal)[0])
+
+    def action_error(self, obs: np.ndarray, error: np.ndarray) -> np.ndarray:
+        """Algorithm 5.2's lines 22-24 and the forcing terms' error (module notes): X̃ = FK(q) +
+        error_X, q̃ = IK(X̃, q) started from q, error_f = αβ·(q̃ - q); shape (B, D)."""
+        angles = obs[:, 1:]
+        return ALPHA * BETA * (inverse(end_effector(angles) + error, angles) - angles)
 
     def draw(self, surface: Any, state: np.ndarray) -> None:
         """The arm from above, the via-point in green."""
-        import pygame
+        draw_arm(surface, state[: self.dofs])
 
-        width, height = surface.get_size()
-        surface.fill((255, 255, 255))
-        scale = 0.4 * min(width, height)
 
-        def pixel(p: np.ndarray) -> tuple[int, int]:
-            return int(width / 2 + scale * p[0]), int(height * 0.8 - scale * p[1])
+def draw_arm(surface: Any, angles: np.ndarray) -> None:
+    """A planar arm of ``angles`` (D,) from above, the via-point in green."""
+    import pygame
 
-        points = [pixel(p) for p in joint_positions(state[: self.dofs])]
-        pygame.draw.lines(surface, (202, 152, 101), False, points, 3)
-        pygame.draw.circle(surface, (44, 160, 44), pixel(VIA_POINT_ARM), 6, 2)
+    width, height = surface.get_size()
+    surface.fill((255, 255, 255))
+    scale = 0.4 * min(width, height)
+
+    def pixel(p: np.ndarray) -> tuple[int, int]:
+        return int(width / 2 + scale * p[0]), int(height * 0.8 - scale * p[1])
+
+    points = [pixel(p) for p in joint_positions(angles)]
+    pygame.draw.lines(surface, (202, 152, 101), False, points, 3)
+    pygame.draw.circle(surface, (44, 160, 44), pixel(VIA_POINT_ARM), 6, 2)
 
 
 @dataclass(frozen=True)

@@ -75,11 +75,14 @@ class CoachInRollouts:
         COACH's credits for the control period at hand.
     action_low, action_high : array, shape (D,)
     n_runs : int
+    coach : Coach, optional
+        The COACH that corrects the roll-outs, when not COACH on the actions (Algorithm 5.2's
+        :class:`~study.learners.coach.TaskSpaceCoach`).
     """
 
     def __init__(self, params: HybridParams, features, credit: np.ndarray, action_low: np.ndarray,
-                 action_high: np.ndarray, n_runs: int):
-        self.coach = Coach(params, features, credit, n_runs)
+                 action_high: np.ndarray, n_runs: int, coach: Coach | None = None):
+        self.coach = coach or Coach(params, features, credit, n_runs)
         self.search = self.policy_search(params, features, action_low, action_high, n_runs)
         self.rollouts_per_update = params.rollouts
 
@@ -149,8 +152,8 @@ class SequentialCoachSearch(CoachInRollouts):
     """
 
     def __init__(self, params: HybridParams, features, credit: np.ndarray, action_low: np.ndarray,
-                 action_high: np.ndarray, n_runs: int, coached_rollouts: int):
-        super().__init__(params, features, credit, action_low, action_high, n_runs)
+                 action_high: np.ndarray, n_runs: int, coached_rollouts: int, coach: Coach | None = None):
+        super().__init__(params, features, credit, action_low, action_high, n_runs, coach)
         self.coached_rollouts = coached_rollouts
         self.searching = np.zeros(n_runs, dtype=bool)  # the run's policy search has started
 
@@ -201,8 +204,8 @@ class GuidedPi2(SimultaneousCoachSearch):
     step_based = True  # the roll-out loop tells it each step's cost and observation
 
     def __init__(self, params: GuidedPi2Params, features, credit: np.ndarray, action_low: np.ndarray,
-                 action_high: np.ndarray, n_runs: int, max_steps: int):
-        super().__init__(params, features, credit, action_low, action_high, n_runs)
+                 action_high: np.ndarray, n_runs: int, max_steps: int, coach: Coach | None = None):
+        super().__init__(params, features, credit, action_low, action_high, n_runs, coach)
         self.acted = np.zeros((n_runs, max_steps, self.coach.w[0].size))  # [w_m]_t of the roll-out under way
         self.step = np.zeros(n_runs, dtype=int)
 
