@@ -37,6 +37,9 @@ REGISTRY = {
     "via-point-2dof": ("tasks.via_point.arm:ViaPoint2DoF", "ViaPoint2DoF-v0"),
     "via-point-10dof": ("tasks.via_point.arm:ViaPoint10DoF", "ViaPoint10DoF-v0"),
     "via-point-50dof": ("tasks.via_point.arm:ViaPoint50DoF", "ViaPoint50DoF-v0"),
+    "via-point-2dof-cartesian": ("tasks.via_point.cartesian:ViaPoint2DoFCartesian", "ViaPoint2DoFCartesian-v0"),
+    "via-point-10dof-cartesian": ("tasks.via_point.cartesian:ViaPoint10DoFCartesian", "ViaPoint10DoFCartesian-v0"),
+    "via-point-50dof-cartesian": ("tasks.via_point.cartesian:ViaPoint50DoFCartesian", "ViaPoint50DoFCartesian-v0"),
 }
 
 #: The task names, in the registry's order.
