@@ -20,8 +20,10 @@ from study.approximators import OnPhase, RBFGrid, TakagiSugeno, TimeBasis, task_
 from study.protocol import ConditionBase, Protocol, parse
 from study.protocol.plan import AUTONOMOUS
 from study.protocol.scale import scaled
-from study.running.teacher_policy import best_run
+from study.running.assembly import condition_features
+from study.running.teacher_policy import LinearPolicy, best_run
 from study.store import Store
+from tasks.via_point.kinematics import joint_positions
 
 ROWS_HIDDEN = {"protocol_text"}
 CONVERGED = 0.5  # a final gain over the baseline below this fraction of the best one is flagged
@@ -80,6 +82,7 @@ class Study:
     metrics: pd.DataFrame
     simulations: pd.DataFrame  # the log of the simulations that wrote it (Store.simulations)
     strokes: dict[str, list[np.ndarray]] = dataclasses.field(default_factory=dict)  # a writing task's (first_strokes)
+    policies: dict[str, np.ndarray] | None = None  # a via-point arm's learned policies (final_policies)
 
     @property
     def live(self) -> bool:
@@ -119,9 +122,55 @@ def load_study(study_file: str | Path) -> Study:
         simulations = store.simulations()
         written = parse(meta["protocol_text"], meta["protocol_path"], METRICS)
         strokes = first_strokes(store, episodes) if hasattr(written.task.make(), "reference") else {}
+        policies = final_policies(store, episodes) if hasattr(written.task.make(), "joints") else None
     finally:
         store.close()
-    return Study(scaled(written, meta["scale"]), written, meta, episodes, planned, metrics, simulations, strokes)
+    return Study(scaled(written, meta["scale"]), written, meta, episodes, planned, metrics, simulations, strokes,
+                 policies)
+
+
+#: Where a policy search's snapshot holds its mean θ: alone, or as the search PI² guided by COACH runs.
+MEAN_KEYS = ("learner.mean", "learner.search.mean")
+
+
+def final_policies(store: Store, episodes: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The policies a via-point arm's runs learned, for Figure 5.14 b): per condition whose
+    learner is a policy search, the mean θ of its first run's last snapshot in the study file."""
+    ids, policies = store.run_ids(), {}
+    for condition, rows in episodes.groupby("condition", sort=False):
+        state = store.last_snapshot(ids[tuple(json.loads(rows["spawn_key"].iloc[0]))])[0]
+        theta = next((state[k] for k in MEAN_KEYS if k in state), None)
+        if theta is not None:
+            policies[condition] = theta
+    return policies
+
+
+def arm_movements(study: Study) -> list[tuple[str, np.ndarray]]:
+    """Figure 5.14's two movements of a via-point arm, each its joint positions (T + 1, D + 1, 2):
+    a) the initial policy, no forcing (w = 0: straight to the goal); b) the final policy of the
+    first run of the first condition with a teacher (else of the first with a recorded policy), or
+    the task's reference movement when the study recorded none (the label says which)."""
+    protocol, task = study.protocol, study.protocol.task.make()
+    still = ("a) the initial policy, no forcing", lambda obs: np.zeros((len(obs), task.action_dim)))
+    taught_first = sorted(protocol.conditions, key=lambda c: c.kind.signal is None)
+    chosen = next((c for c in taught_first if c.id in (study.policies or {})), None)
+    if chosen is None:
+        learned = ("b) the reference movement (no learned policy recorded)", task.oracle)
+    else:
+        policy = LinearPolicy(study.policies[chosen.id], condition_features(protocol, chosen, task), task.action_dim)
+        learned = (f"b) {study.labels[chosen.id]}: its first run's final policy", policy)
+    return [(label, joint_positions(movement(task, policy, protocol.study.seed))) for label, policy in (still, learned)]
+
+
+def movement(task, policy, seed: int) -> np.ndarray:
+    """The joint angles (T + 1, D) of one movement of a via-point arm under ``policy``, observations
+    (1, n) to actions (1, D); the arms start where they always do, drawing nothing from the generator."""
+    state = task.initial_state(np.random.default_rng(seed), 1)
+    joints = [task.joints(state)[0]]
+    for _ in range(task.max_steps):
+        state = task.step(state, policy(task.observe(state)))
+        joints.append(task.joints(state)[0])
+    return np.array(joints)
 
 
 def first_strokes(store: Store, episodes: pd.DataFrame) -> dict[str, list[np.ndarray]]:
@@ -216,6 +265,8 @@ def results(study: Study, folder: Path) -> dict:
     plots += evaluation_figures(study, title, scale)
     if study.strokes:
         plots.append(figures.strokes(study.strokes, protocol.task.make().reference, labels, title, scale))
+    if study.policies is not None:
+        plots.append(figures.stroboscope(arm_movements(study), protocol.task.make().via_point, title, scale))
     saved = {plot.name: figures.save(plot, folder, f"{FIGURES}/") for plot in plots}
     return {"summary": summary.to_dict("records"), "reference": reference, "claims": claims,
             "claims_counts": summary_counts(claims), "figures": saved,

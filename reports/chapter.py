@@ -393,8 +393,10 @@ CHAPTER_5 = Chapter(5, "COACH for movement primitives: writing symbols, and PI²
     *((f"5.6, {symbol}", letters_study("5.1", symbol)) for symbol in THESIS_TABLES_5["5.1"]),
     *((f"5.9, {symbol}", letters_study("5.2", symbol)) for symbol in THESIS_TABLES_5["5.2"]),
     ("5.11, z to 2", "ch5-fig5-11-reuse-z-2"), ("5.11, V to U", "ch5-fig5-11-reuse-v-u"),
-    ("5.13", "ch5-fig5-13-viapoint-1dof"), ("5.15", "ch5-fig5-15-viapoint-2dof"),
-    ("5.16", "ch5-fig5-16-viapoint-10dof"), ("5.17", "ch5-fig5-17-viapoint-50dof"),
+    ("5.13", "ch5-fig5-13-viapoint-1dof"),
+    *((f"{figure}, {space} space", f"ch5-fig{figure.replace('.', '-')}-viapoint-{dofs}dof{suffix}")
+      for figure, dofs in (("5.15", 2), ("5.16", 10), ("5.17", 50))
+      for space, suffix in (("joint", ""), ("Cartesian", "-cartesian"))),
 ], table_5, tables_5_1_5_2, "tables-5-1-5-2.html.j2", tables_5_markdown)
 #: The chapters that exist, by number.
 CHAPTERS = {3: CHAPTER_3, 4: CHAPTER_4, 5: CHAPTER_5}

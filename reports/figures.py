@@ -260,6 +260,40 @@ def strokes(paths: dict[str, list[np.ndarray]], reference: np.ndarray, labels: d
     return Plot("strokes", figure, data, caption + f" Scale: {scale}.")
 
 
+def stroboscope(movements: list[tuple[str, np.ndarray]], via_point: np.ndarray, title: str, scale: str,
+                every: int = 5) -> Plot:
+    """A planar arm drawn at several instants of a movement, one panel per movement, as Figure
+    5.14 shows the 10-DoF arm: a) the initial policy, b) a learned one.
+
+    Parameters
+    ----------
+    movements : list of (label, array of shape (T + 1, D + 1, 2))
+        Each movement's base, joints and end effector at every step (:func:`reports.build.arm_movements`).
+    via_point : array, shape (2,)
+    every : int
+        Draw the arm every this many steps (and at the last).
+    """
+    figure = Figure(figsize=(WIDTH, 3.6))
+    axes = np.atleast_1d(figure.subplots(1, len(movements), squeeze=False)).ravel()
+    rows = []
+    for ax, (name, positions) in zip(axes, movements):
+        shown = sorted(set(range(0, len(positions), every)) | {len(positions) - 1})
+        for k, t in enumerate(shown):
+            ax.plot(positions[t, :, 0], positions[t, :, 1], color=PALETTE[0], linewidth=1,
+                    alpha=0.25 + 0.75 * k / max(len(shown) - 1, 1))
+        ax.plot(positions[:, -1, 0], positions[:, -1, 1], color=PALETTE[1], linewidth=1.5, label="end effector")
+        ax.plot(*via_point, "o", color=PALETTE[2], markersize=7, label="via-point")
+        ax.set(aspect="equal", xlim=(-0.3, 1.1), ylim=(-0.2, 1.1))
+        ax.set_title(textwrap.fill(name, 40), fontsize=8)
+        rows += [pd.DataFrame({"panel": name, "step": t, "point": np.arange(positions.shape[1]),
+                               "x": positions[t, :, 0], "y": positions[t, :, 1]}) for t in range(len(positions))]
+    axes[-1].legend(fontsize=7, loc="lower left")
+    figure.suptitle(title, fontsize=9)
+    caption = (f"The arm from above every {every} steps of one movement (later instants darker), its end effector's "
+               "path (red) and the via-point (green), as Figure 5.14 draws it.")
+    return Plot("stroboscope", figure, pd.concat(rows, ignore_index=True), caption + f" Scale: {scale}.")
+
+
 def claims_summary(counts: pd.DataFrame, scale: str) -> Plot:
     """The claims of each chapter by verdict, one stacked bar per chapter.
 

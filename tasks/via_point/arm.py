@@ -128,6 +128,7 @@ class ViaPointArm:
     dofs: ClassVar[int]
     return_label = "return (−cost (5.7))"
     dt = 0.01  # s per step
+    via_point = VIA_POINT_ARM
     feedback_keys = CARTESIAN_KEYS
     feedback_dim = 2
     feedback_names = ("x", "y")
@@ -186,8 +187,12 @@ class ViaPointArm:
         """Straight along x, at rest; nothing is drawn."""
         return np.zeros((n, self.state_dim))
 
+    def joints(self, state: np.ndarray) -> np.ndarray:
+        """The joint angles, shape (B, D)."""
+        return state[:, : self.dofs]
+
     def observe(self, state: np.ndarray) -> np.ndarray:
-        return np.column_stack([phase(state[:, -1] * self.dt), state[:, : self.dofs]])
+        return np.column_stack([phase(state[:, -1] * self.dt), self.joints(state)])
 
     def step(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
         """One RK4 step of dt for every joint, the forcing terms held over it."""

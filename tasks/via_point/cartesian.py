@@ -59,7 +59,12 @@ from tasks.via_point.arm import (
     reference_joints,
     via_pose,
 )
-from tasks.via_point.costs import DURATION, acceleration_cost, via_miss_arm, via_step
+from tasks.via_point.costs import (
+    DURATION,
+    acceleration_cost,
+    via_miss_arm,
+    via_step,
+)
 from tasks.via_point.kinematics import (
     REACH,
     effector_motion,
