@@ -164,3 +164,132 @@ def test_an_arms_cost_is_57_by_hand():
     expected = (2 * accelerations[0] ** 2 + accelerations[1] ** 2) / 3 + 1e8 * (
         (end_effector(nxt[0, :2]) - [0.5, 0.5]) ** 2).sum()
     assert -task.reward(state, forcing, nxt)[0] == pytest.approx(expected)
+
+
+def test_a_correction_of_the_end_effector_moves_the_joints_spring_equilibria_as_the_ik_says():
+    """Algorithm 5.2's mapping by hand on the 2-DoF arm: at rest at a bent pose, held there by its
+    forcing terms, a correction of +0.001 along x changes the forcing terms by αβ·(q̃ - q), q̃ the IK
+    of the moved end effector; to first order that is αβ·J⁻¹·(0.001, 0); holding the new forcing
+    terms, the arm settles with its end effector 0.001 further along x."""
+    from tasks import make_task
+
+    task = make_task("via-point-2dof")
+    pose = np.array([[0.6, 1.2]])
+    hold = -25.0 * 6.25 * (task.goal - pose)  # f = -αβ(g - q): the spring's equilibrium is the pose
+    obs = task.observe(np.column_stack([pose, np.zeros((1, 2)), [[0.0]]]))
+    change = task.action_error(obs, np.array([[0.001, 0.0]]))
+    desired = inverse(end_effector(pose) + [0.001, 0.0], pose)
+    np.testing.assert_allclose(change, 156.25 * (desired - pose), rtol=1e-12)
+    np.testing.assert_allclose(change[0], 156.25 * np.linalg.solve(jacobian(pose)[0], [0.001, 0.0]), rtol=5e-3)
+    state = np.column_stack([pose, np.zeros((1, 2)), [[0.0]]])
+    for _ in range(200):  # 2 s: the critically damped spring has settled
+        state = task.step(state, hold + change)
+    np.testing.assert_allclose(end_effector(state[0, :2]), end_effector(pose[0]) + [0.001, 0.0], atol=1e-7)
+
+
+def test_a_task_space_correction_moves_the_forcing_at_the_corrected_moment_by_the_mapped_error():
+    """COACH in the joint space (Algorithm 5.2) by hand: from v = 0 a correction h = (+1, 0) makes
+    H = β‖f‖² on x, α = H + bias, error_X = (α·e, 0) (5.5); with the per-state step the policy's
+    action at the corrected state moves by the task's map of error_X, and H's y row is untouched."""
+    from study.approximators import task_features
+    from study.credit import credits
+    from study.interfaces import Step
+    from study.learners.coach import CoachParams, TaskSpaceCoach
+    from tasks import make_task
+
+    task = make_task("via-point-10dof")
+    features = task_features(task)
+    coach = TaskSpaceCoach(CoachParams(**task.defaults.params["coach"]), features, credits("none", task.dt), 1,
+                           task.action_dim, task.action_error, task.obs_dim)
+    obs = task.observe(np.column_stack([[task.goal / 3], np.zeros((1, 10)), [[12.0]]]))
+    before = coach.act(obs)
+    coach.learn(Step(obs, before, np.array([[1.0, 0.0]]), np.zeros(1), obs, np.zeros(1, bool), np.zeros(1, bool)))
+    f = features(obs)[0]
+    alpha = 0.3 * f @ f + 0.5
+    expected = task.action_error(obs, np.array([[alpha * 0.01, 0.0]]))
+    np.testing.assert_allclose(coach.w[0] @ f - before[0], expected[0], rtol=1e-9)
+    assert coach.v.shape == (1, 2, features.n_features) and not coach.v[0, 1].any()
+
+
+def test_the_effector_teacher_says_which_way_the_hand_is_off_the_reference():
+    from study.participants import simulated_participants
+    from study.participants.teachers import TeacherModel
+    from tasks import make_task
+
+    task = make_task("via-point-2dof")
+    teacher = simulated_participants("correction", task, 1, teacher=TeacherModel(feedback_probability=1.0))
+    teacher.start_episode(0, np.random.default_rng(0), 0)
+    state = np.array([[0.0, 0.0, 0.0, 0.0, 10.0]])  # still straight at 100 ms: the reference has moved up and in
+    h = teacher.feedback(task.observe(state), np.zeros((1, 2)))
+    assert h.tolist() == [[-1.0, 1.0]]  # left and up: where the reference's hand is
+    with pytest.raises(ValueError, match="watches its effector"):
+        simulated_participants("correction", task, 1, teacher=TeacherModel(), oracle=task.oracle)
+
+
+@pytest.mark.parametrize("dofs", [2, 10, 50])
+def test_the_cartesian_tasks_ik_puts_the_tip_where_the_dmps_ask(dofs):
+    """Along the oracle's movement every requested point is within reach, and the arm's end
+    effector (FK of the IK's joints) is on it within 10⁻⁵ from the second step on (the first
+    leaves the straight arm, a singular pose, measured 2·10⁻⁴ off)."""
+    from tasks import make_task
+
+    task = make_task(f"via-point-{dofs}dof-cartesian")
+    state, misses = task.initial_state(None, 1), []
+    for _ in range(task.max_steps):
+        state = task.step(state, task.oracle(task.observe(state)))
+        misses.append(np.linalg.norm(end_effector(task.joints(state)[0]) - state[0, :2]))
+    assert max(misses[1:]) < 1e-5 and misses[0] < 1e-3
+    assert task.observe(state)[0, 1:] == pytest.approx(task.goal, abs=1e-3)
+
+
+def test_a_request_beyond_reach_leaves_the_arm_straight_toward_it():
+    angles = inverse(np.array([2.0, 0.3]), np.array([0.05, 0.05, 0.05]))
+    tip = end_effector(angles)
+    assert np.linalg.norm(tip) == pytest.approx(1.0, abs=1e-3) and tip[1] / tip[0] == pytest.approx(0.15, abs=1e-2)
+
+
+def test_the_cartesian_cost_takes_the_ik_joints_finite_difference_accelerations_by_hand():
+    from tasks import make_task
+
+    task = make_task("via-point-2dof-cartesian")
+    before, now, after = np.array([0.1, 0.2]), np.array([0.12, 0.25]), np.array([0.15, 0.31])
+    state = np.concatenate([[0.9, 0.3, 0.0, 0.0], now, before, [5.0]])[None]
+    nxt = np.concatenate([[0.9, 0.3, 0.0, 0.0], after, now, [6.0]])[None]
+    acc = (after - 2 * now + before) / 0.01**2  # (100, 100) rad/s²
+    assert -task.reward(state, np.zeros((1, 2)), nxt)[0] == pytest.approx((2 * acc[0] ** 2 + acc[1] ** 2) / 3)
+
+
+def test_the_correction_magnitude_counts_task_space_axes_on_a_joint_space_arm():
+    text = (PROTOCOLS / "ch5-fig5-16-viapoint-10dof.toml").read_text().replace(
+        'learner = "pi2-coach"', 'learner = "pi2-coach"\nparams = { e = [0.01, 0.01, 0.01] }')
+    with pytest.raises(ValueError, match="3 values for 2 correction channels"):
+        parse(text)
+
+
+def small(name: str, runs: int, episodes: int) -> str:
+    return (PROTOCOLS / f"{name}.toml").read_text().replace("runs = 20", f"runs = {runs}") \
+        .replace("simulated = 20", f"simulated = {runs}").replace("episodes = 500", f"episodes = {episodes}")
+
+
+def test_guided_pi2_cuts_the_10_dof_arms_cost_faster_than_pi2_in_the_joint_space(tmp_path):
+    store = Store.open(simulate(ProtocolFile(small("ch5-fig5-16-viapoint-10dof", 3, 40), "p.toml"), tmp_path,
+                                progress=False))
+    curves = store.episodes().groupby(["condition", "episode"])["episode_return"].mean().unstack(0)
+    store.close()
+    # over roll-outs 11-40 the guided cost is a tenth of PI²'s at most (measured: 0.06 of it, and 0.08 of the
+    # movement without forcing)
+    assert -curves["guided"].iloc[10:].mean() < 0.1 * -curves["pi2"].iloc[10:].mean()
+    assert -curves["guided"].iloc[10:].mean() < 0.1 * 26602861.0  # below a tenth of the movement without forcing
+
+
+def test_the_stroboscope_of_a_via_point_study_is_on_its_chapter_page(tmp_path):
+    from reports.chapter import CHAPTER_5, build_chapter
+
+    path = simulate(ProtocolFile(small("ch5-fig5-16-viapoint-10dof", 2, 30), "p.toml"), tmp_path, progress=False)
+    chapter = build_chapter(CHAPTER_5, [path], tmp_path / "pages")
+    assert "ch5-fig5-16-viapoint-10dof/figures/stroboscope.svg" in chapter.page.read_text()
+    drawn = pd.read_csv(tmp_path / "pages" / "ch5-fig5-16-viapoint-10dof" / "figures" / "stroboscope.csv")
+    tips = drawn[(drawn["step"] == 30) & (drawn["point"] == 10)].set_index("panel")[["x", "y"]]
+    assert len(tips) == 2 and tips.index[1].startswith("b) PI² guided by COACH")
+    miss = np.linalg.norm(tips.to_numpy() - [0.5, 0.5], axis=1)  # at 300 ms
+    assert miss[1] < 0.5 * miss[0]  # the learned movement passes nearer the via-point
