@@ -256,3 +256,9 @@ def test_a_demonstration_is_drawn_until_enter(display):
     (stroke,) = drawing.strokes()
     assert stroke[:, 1:].tolist() == [[10, 10], [20, 15], [30, 20]]
     assert np.all(np.diff(stroke[:, 0]) >= 0)
+
+
+def test_a_joint_space_arms_keys_correct_its_hand_per_cartesian_axis_not_its_joints():
+    arm = make_task("via-point-10dof")
+    m = Mapper(input_map("correction", arm, hold="once"))
+    assert signals(m, [[("right", "down"), ("up", "down")], [("down", "down")]]) == [[[1.0, 1.0]], [[0.0, -1.0]]]

@@ -55,7 +55,13 @@ import numpy as np
 
 from study.interfaces import InputEvent, SignalKind
 from study.participants.gesture import Gesture, gesture_map, gesture_signal
-from tasks.base import DirectionKey, FeedbackKey, action_names
+from tasks.base import (
+    DirectionKey,
+    FeedbackKey,
+    action_names,
+    feedback_dim,
+    feedback_names,
+)
 
 #: Evaluation keys: key name -> human reward.
 EVALUATION_KEYS = {"w": +1, "a": -1}
@@ -144,7 +150,9 @@ def input_map(kind: SignalKind, task, hold: str = "once", device: str = "keyboar
     keys : str
         ``simultaneous`` (a key pair per dimension) or ``select-dimension``.
     """
-    names = action_names(task)
+    correcting = kind == "correction"  # a correction's channels may be task-space axes (TaskSpaceTask)
+    dims = feedback_dim(task) if correcting else task.action_dim
+    names = feedback_names(task) if correcting else action_names(task)
     if keys not in KEY_MODES:
         raise ValueError(f"unknown key mode {keys!r}; valid modes are {list(KEY_MODES)}")
     if device == "gamepad" and kind != "operation":
@@ -152,17 +160,17 @@ def input_map(kind: SignalKind, task, hold: str = "once", device: str = "keyboar
                          "'keyboard' or 'gesture'")
     if device == "gesture":
         meanings = {(k.dimension, k.sign): k.meaning for k in task.feedback_keys if isinstance(k, FeedbackKey)}
-        labels = gesture_map(kind, task.action_dim)
+        labels = gesture_map(kind, dims)
         bindings = {label: Binding(d, float(sign), meanings.get((d, sign), label) if kind == "correction" else label)
                     for label, (d, sign) in labels.items()}
-        return InputMap(kind, task.action_dim, bindings, "once", device, names=names)
+        return InputMap(kind, dims, bindings, "once", device, names=names)
     correction = None
     if kind == "correction":
         if keys == "select-dimension":
-            select = {SELECT_KEYS[d]: d for d in range(task.action_dim)}
+            select = {SELECT_KEYS[d]: d for d in range(dims)}
             bindings = {k: Binding(None, s, "increase the chosen dimension" if s > 0 else "decrease the chosen dimension")
                         for k, s in SIGN_KEYS.items()}
-            return InputMap(kind, task.action_dim, bindings, hold, device, select, names)
+            return InputMap(kind, dims, bindings, hold, device, select, names)
         bindings = {k.key: correction_binding(k) for k in task.feedback_keys}
         if any(b.direction is not None for b in bindings.values()):
             correction = task.correction
@@ -173,7 +181,7 @@ def input_map(kind: SignalKind, task, hold: str = "once", device: str = "keyboar
         hold = "repeat"
     else:
         raise ValueError(f"no key map for a {kind!r} signal; valid signals are correction, evaluation, operation")
-    return InputMap(kind, task.action_dim, bindings, hold, device, names=names, correction=correction)
+    return InputMap(kind, dims, bindings, hold, device, names=names, correction=correction)
 
 
 def correction_binding(key: FeedbackKey | DirectionKey) -> Binding:

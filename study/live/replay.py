@@ -28,7 +28,7 @@ from study.live.mapping import InputMap, Mapper
 from study.protocol import parse
 from study.running import Batch, build_batch, resume_recorded
 from study.store import Store, StoreError
-from tasks.base import action_names, can_place
+from tasks.base import can_place
 
 
 class ReplaySource:
@@ -204,7 +204,7 @@ class Viewer:
 
         self.clock = ControlClock(control_period(batch.task))
         self.status = Status("replay", f"run {batch.run_ids[0]}", episode=str(int(batch.episode[0]) + 1))
-        self.feedback = FeedbackDisplay(batch.signal_kind, batch.task.action_dim, action_names(batch.task))
+        self.feedback = FeedbackDisplay.of(batch.signal_kind, batch.task)
         self.clock.start()
 
     def frame(self, batch: Batch) -> None:

@@ -81,7 +81,7 @@ from study.running import Batch, build_batch, resume_recorded
 from study.running.provenance import protocol_sha256, provenance
 from study.store import Store, StoreError
 from tasks import control_period
-from tasks.base import action_names, can_place
+from tasks.base import can_place
 from tasks.world import world
 
 LEARNING = ("practice", "teaching", "evaluation")
@@ -614,7 +614,7 @@ class Session:
         """Wait for SPACE, then step the episode in real time; returns its record (not yet committed)."""
         task, window = batch.task, self.window
         batch.start_episode(0)
-        feedback = FeedbackDisplay(batch.signal_kind, task.action_dim, action_names(task))
+        feedback = FeedbackDisplay.of(batch.signal_kind, task)
         status.seconds = 0.0
 
         def draw(note: str = "") -> None:

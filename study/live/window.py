@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import pygame
 
+from tasks.base import action_names, feedback_dim, feedback_names
+
 STATUS_HEIGHT = 44  # px
 FEEDBACK_SHOWN = 0.6  # s an arrow stays after a correction or evaluation
 BACKGROUND = (250, 250, 250)
@@ -59,6 +61,14 @@ class FeedbackDisplay:
         self.names = () if kind == "evaluation" else tuple(names)[: self.dims]
         self.value = np.zeros(self.dims)
         self.when = np.full(self.dims, -np.inf)
+
+    @classmethod
+    def of(cls, kind: str | None, task) -> FeedbackDisplay:
+        """The display of a condition on ``task``: a correction's channels (task-space axes on a
+        :class:`~tasks.base.TaskSpaceTask`), else the action dimensions."""
+        if kind == "correction":
+            return cls(kind, feedback_dim(task), feedback_names(task))
+        return cls(kind, task.action_dim, action_names(task))
 
     def update(self, signal: np.ndarray | None, now: float) -> None:
         if signal is None or self.kind is None:
