@@ -111,7 +111,7 @@ class Coach:
         self.history.push(features=f)
 
     def learn(self, step: Step) -> None:
-        """Apply the corrections h = ``step.signal`` (shape (B, D), entries in {-1, 0, 1})."""
+        """Apply the corrections h = ``step.signal`` (shape (B, channels), entries in {-1, 0, 1})."""
         h = step.signal
         given = h != 0
         if not given.any():

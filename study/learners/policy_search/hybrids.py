@@ -20,6 +20,11 @@ each roll-out's θ by their exploration, and tells PI^BB-CMA the costs).
   PI² evaluates every step, so the roll-out keeps, per step, the weights that step acted with,
   [w_m]_t (line 5): a corrected roll-out's change during it enters PI²'s update where it acted.
 
+On a task corrected in a task space other than its actions (the via-point arms with the policy in
+the joint space), the COACH inside the roll-outs is Algorithm 5.2's
+(:class:`~study.learners.coach.TaskSpaceCoach`), as 5.4 says: "any type of COACH like Algorithms
+5.1 or 5.2 is run".
+
 COACH's human model H and its credit carry over from roll-out to roll-out: they model the
 teacher, not the policy.
 """
