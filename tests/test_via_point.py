@@ -282,13 +282,14 @@ def test_guided_pi2_cuts_the_10_dof_arms_cost_faster_than_pi2_in_the_joint_space
     assert -curves["guided"].iloc[10:].mean() < 0.1 * 26602861.0  # below a tenth of the movement without forcing
 
 
-def test_the_stroboscope_of_a_via_point_study_is_on_its_chapter_page(tmp_path):
+@pytest.mark.parametrize("name", ["ch5-fig5-16-viapoint-10dof", "ch5-fig5-16-viapoint-10dof-cartesian"])
+def test_the_stroboscope_of_a_via_point_study_is_on_its_chapter_page(tmp_path, name):
     from reports.chapter import CHAPTER_5, build_chapter
 
-    path = simulate(ProtocolFile(small("ch5-fig5-16-viapoint-10dof", 2, 30), "p.toml"), tmp_path, progress=False)
+    path = simulate(ProtocolFile(small(name, 2, 30), "p.toml"), tmp_path, progress=False)
     chapter = build_chapter(CHAPTER_5, [path], tmp_path / "pages")
-    assert "ch5-fig5-16-viapoint-10dof/figures/stroboscope.svg" in chapter.page.read_text()
-    drawn = pd.read_csv(tmp_path / "pages" / "ch5-fig5-16-viapoint-10dof" / "figures" / "stroboscope.csv")
+    assert f"{name}/figures/stroboscope.svg" in chapter.page.read_text()
+    drawn = pd.read_csv(tmp_path / "pages" / name / "figures" / "stroboscope.csv")
     tips = drawn[(drawn["step"] == 30) & (drawn["point"] == 10)].set_index("panel")[["x", "y"]]
     assert len(tips) == 2 and tips.index[1].startswith("b) PI² guided by COACH")
     miss = np.linalg.norm(tips.to_numpy() - [0.5, 0.5], axis=1)  # at 300 ms

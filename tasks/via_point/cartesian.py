@@ -61,6 +61,7 @@ from tasks.via_point.arm import (
 )
 from tasks.via_point.costs import (
     DURATION,
+    VIA_POINT_ARM,
     acceleration_cost,
     via_miss_arm,
     via_step,
@@ -102,6 +103,7 @@ class ViaPointCartesian:
     dofs: ClassVar[int]
     return_label = "return (−cost (5.7))"
     dt = 0.01  # s per step
+    via_point = VIA_POINT_ARM
     obs_dim = 3
     #: the end effector within the reach, and the rounding of a sum of D links of 1/D
     obs_low, obs_high = np.array([0.0, -REACH - 1e-9, -REACH - 1e-9]), np.array([1.0, REACH + 1e-9, REACH + 1e-9])
