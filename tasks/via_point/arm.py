@@ -40,7 +40,8 @@ whose effect shrinks with the phase (the DMP basis g(z) = z·ψ̄(z) is small la
 e was chosen after looking: with a first 0.05, COACH alone overshot and the cost swung from
 roll-out to roll-out, because a forcing change shows in the position only after the spring's lag
 (its mean delay 2/ω = 0.08 s), over which the teacher keeps correcting; of 0.005, 0.01 and 0.02
-(COACH alone, one run of 40 roll-outs on 10 DoF, joint and Cartesian), 0.01 learned steadiest.
+(COACH alone, one run of 40 roll-outs on 10 DoF in both spaces and on 2 DoF in the joint
+space), 0.01 learned steadiest.
 
 Simulated teacher: it watches the end effector (:meth:`ViaPointArm.effector`) and corrects it
 toward the reference movement's (:meth:`ViaPointArm.reference_effector`) at the same phase, per
