@@ -209,7 +209,8 @@ def test_every_task_names_its_action_dimensions_and_only_the_3d_dribbling_places
                 "letters-3dof": ("x", "y"), "letters-6dof": ("x", "y"),
                 "via-point-1dof": ("forcing",), "via-point-2dof": ("joint 1", "joint 2"),
                 "via-point-10dof": tuple(f"joint {d}" for d in range(1, 11)),
-                "via-point-50dof": tuple(f"joint {d}" for d in range(1, 51))}
+                "via-point-50dof": tuple(f"joint {d}" for d in range(1, 51)),
+                **{f"via-point-{d}dof-cartesian": ("x forcing", "y forcing") for d in (2, 10, 50)}}
     assert {name: make_task(name).action_names for name in TASKS} == expected
     assert [name for name in TASKS if can_place(make_task(name))] == ["dribbling-3d"]
     gamepad = input_map("operation", make_task("bicycle"), device="gamepad").legend()
