@@ -294,3 +294,22 @@ def test_the_stroboscope_of_a_via_point_study_is_on_its_chapter_page(tmp_path, n
     assert len(tips) == 2 and tips.index[1].startswith("b) PI² guided by COACH")
     miss = np.linalg.norm(tips.to_numpy() - [0.5, 0.5], axis=1)  # at 300 ms
     assert miss[1] < 0.5 * miss[0]  # the learned movement passes nearer the via-point
+
+
+def test_the_end_effectors_motion_matches_finite_differences_of_its_path():
+    from tasks.via_point.kinematics import effector_motion
+
+    def path(s: float) -> np.ndarray:  # three joints moving smoothly
+        return np.array([0.3, -0.2, 0.5]) * np.sin(3 * s) + np.array([0.1, 0.4, -0.3]) * s
+
+    def tip(s: float) -> np.ndarray:
+        return end_effector(path(s))
+
+    t, step = 0.2, 1e-5
+    angles = path(t)
+    velocities = (path(t + step) - path(t - step)) / (2 * step)
+    accelerations = (path(t + step) - 2 * angles + path(t - step)) / step**2
+    x, v, a = effector_motion(angles, velocities, accelerations)
+    assert x == pytest.approx(tip(t), abs=1e-12)
+    assert v == pytest.approx((tip(t + step) - tip(t - step)) / (2 * step), abs=1e-6)
+    assert a == pytest.approx((tip(t + step) - 2 * tip(t) + tip(t - step)) / step**2, abs=1e-3)
