@@ -20,6 +20,11 @@ each roll-out's θ by their exploration, and tells PI^BB-CMA the costs).
   PI² evaluates every step, so the roll-out keeps, per step, the weights that step acted with,
   [w_m]_t (line 5): a corrected roll-out's change during it enters PI²'s update where it acted.
 
+On a task corrected in a task space other than its actions (the via-point arms with the policy in
+the joint space), the COACH inside the roll-outs is Algorithm 5.2's
+(:class:`~study.learners.coach.TaskSpaceCoach`), as 5.4 says: "any type of COACH like Algorithms
+5.1 or 5.2 is run".
+
 COACH's human model H and its credit carry over from roll-out to roll-out: they model the
 teacher, not the policy.
 """
@@ -75,11 +80,14 @@ class CoachInRollouts:
         COACH's credits for the control period at hand.
     action_low, action_high : array, shape (D,)
     n_runs : int
+    coach : Coach, optional
+        The COACH that corrects the roll-outs, when not COACH on the actions (Algorithm 5.2's
+        :class:`~study.learners.coach.TaskSpaceCoach`).
     """
 
     def __init__(self, params: HybridParams, features, credit: np.ndarray, action_low: np.ndarray,
-                 action_high: np.ndarray, n_runs: int):
-        self.coach = Coach(params, features, credit, n_runs)
+                 action_high: np.ndarray, n_runs: int, coach: Coach | None = None):
+        self.coach = coach or Coach(params, features, credit, n_runs)
         self.search = self.policy_search(params, features, action_low, action_high, n_runs)
         self.rollouts_per_update = params.rollouts
 
@@ -154,8 +162,8 @@ class SequentialCoachSearch(CoachInRollouts):
     """
 
     def __init__(self, params: HybridParams, features, credit: np.ndarray, action_low: np.ndarray,
-                 action_high: np.ndarray, n_runs: int, coached_rollouts: int):
-        super().__init__(params, features, credit, action_low, action_high, n_runs)
+                 action_high: np.ndarray, n_runs: int, coached_rollouts: int, coach: Coach | None = None):
+        super().__init__(params, features, credit, action_low, action_high, n_runs, coach)
         self.coached_rollouts = coached_rollouts
         self.searching = np.zeros(n_runs, dtype=bool)  # the run's policy search has started
 
@@ -206,8 +214,8 @@ class GuidedPi2(SimultaneousCoachSearch):
     step_based = True  # the roll-out loop tells it each step's cost and observation
 
     def __init__(self, params: GuidedPi2Params, features, credit: np.ndarray, action_low: np.ndarray,
-                 action_high: np.ndarray, n_runs: int, max_steps: int):
-        super().__init__(params, features, credit, action_low, action_high, n_runs)
+                 action_high: np.ndarray, n_runs: int, max_steps: int, coach: Coach | None = None):
+        super().__init__(params, features, credit, action_low, action_high, n_runs, coach)
         self.acted = np.zeros((n_runs, max_steps, self.coach.w[0].size))  # [w_m]_t of the roll-out under way
         self.step = np.zeros(n_runs, dtype=int)
 
