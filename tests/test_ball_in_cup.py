@@ -16,9 +16,11 @@ import pybullet as p
 import pytest
 from records import committed, episode_table
 
+from study.participants.teachers import EffectorTeacher
 from study.protocol import load
 from study.protocol.plan import build_plan
 from study.protocol.scale import scaled
+from study.running.assembly import build_participants
 from tasks.ball_in_cup import BallInCup, BallInCupConstants
 from tasks.ball_in_cup.engine import AXIS, BALL, CUP_LINK, RIM
 from tasks.ball_in_cup.model import (
@@ -257,6 +259,24 @@ def test_the_phase_runs_from_0_to_1_over_a_roll_out_and_the_reference_is_the_ora
     assert np.allclose(phases, np.linspace(0, 1, STEPS), rtol=0, atol=1e-12)
     assert np.array_equal(task.reference, task.oracle(task.demonstration_obs))
     assert np.array_equal(task.reference, scripted_catch(times()))
+
+
+def test_the_teacher_watches_the_rim_against_the_scripted_catch_at_the_same_moment():
+    task = BallInCup(max_steps=STEPS)
+    misses = {"same moment": [], "its target": []}
+    with task.world(1) as world:
+        for _ in range(STEPS):
+            obs = world.observe()
+            assert np.array_equal(task.effector(obs), world.states[:, RIM] - world.home)
+            misses["same moment"].append(np.abs(task.effector(obs) - task.reference_effector(obs)).max())
+            misses["its target"].append(np.abs(task.effector(obs) - task.oracle(obs)).max())
+            world.step(task.oracle(obs))
+    # Following the catch, the rim is within a centimetre of where the catch has it on average, nearer
+    # than to the target of the step it is about to take: the teacher compares like moments.
+    assert np.mean(misses["same moment"]) < 0.015 < np.mean(misses["its target"])
+    protocol = load(PROTOCOL).protocol
+    coach = next(j for j in build_plan(protocol) if j.condition == "coach" and j.stage == "teaching")
+    assert isinstance(build_participants(protocol, protocol.conditions[1], task, [coach]), EffectorTeacher)
 
 
 def test_a_drawn_demonstration_is_the_cups_path_in_the_side_view():

@@ -235,9 +235,10 @@ class BallInCupWorld:
         self._start(run)
 
     def observe(self) -> np.ndarray:
-        """The phase of each run's roll-out, shape (B, 1): the step over the last step, in [0, 1]."""
+        """Each run's phase, the step over the last step in [0, 1], and its rim's offset from
+        :attr:`home`; shape (B, 4)."""
         last = self.task.max_steps - 1
-        return (np.minimum(self.step_index, last) / last)[:, None]
+        return np.column_stack([np.minimum(self.step_index, last) / last, self.states[:, RIM] - self.home])
 
     def solve(self, rim_target: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """The joint angles (rad, shape (7,)) that put the rim's centre at ``rim_target`` with the

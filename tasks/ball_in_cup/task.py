@@ -24,11 +24,13 @@ Positions are in the arm's base frame: x forward, y to the left, z up.
 index  observation                            range
 =====  =====================================  ======
 0      phase of the roll-out: step / (T - 1)  [0, 1]
+1-3    the rim's offset from its rest (x,y,z) m
 =====  =====================================  ======
 
 The policy is a ProMP of the cup's path, x_t = g(z_t)ᵀw (5.3): the default feature map is a
-ProMP basis of 40 normalised Gaussians of the phase, so COACH's features are the basis functions
-of the phase and its update is Algorithm 5.1's, per Cartesian axis; PI² searches the same weights.
+ProMP basis of 40 normalised Gaussians of the phase (the first observation), so COACH's features
+are the basis functions of the phase and its update is Algorithm 5.1's, per Cartesian axis; PI²
+searches the same weights. The rim's offset is observed for the teacher, who watches the cup.
 
 Action: where the rim's centre goes in the next control step, as an offset from its rest position
 :attr:`BallInCupWorld.home` (about (0.70, 0, 0.78) m), (x, y, z) in m, shape (B, 3), within
@@ -114,8 +116,10 @@ Keys (the teacher watches the arm from its side): RIGHT and LEFT move the cup fo
 (x), UP and DOWN up and down (z), W and S to the arm's left and right (y).
 
 Oracle: the scripted catch (:func:`~tasks.ball_in_cup.paths.scripted_catch`) at the roll-out's
-phase, the path a simulated teacher compares the cup with and a simulated demonstrator copies
-(:attr:`BallInCup.reference`).
+phase, the path a simulated demonstrator copies (:attr:`BallInCup.reference`). The simulated
+teacher watches the cup, as a person does (:class:`tasks.base.EffectorTask`): per axis, where the
+rim is against where the scripted catch has it at the same moment, so that the cup's lag behind
+its targets is corrected too.
 
 Platform choices where the thesis is silent, made before any learning ran: 40 basis functions
 (the fewest of 10, 15, 20, 25, 30 and 40 whose ridge fit of the scripted catch stays within
@@ -167,11 +171,12 @@ class BallInCup:
     return_label = "return (reward (5.8)-(5.9), −cost)"
     demonstrated = "path of the cup, seen from the side, in one go"  # the drawing screen's prompt
     state_dim = 20
-    obs_dim = 1
+    obs_dim = 4
     action_dim = 3
     action_names = ("forward", "left", "up")
     action_low, action_high = np.full(3, -REACH), np.full(3, REACH)
-    obs_low, obs_high = np.zeros(1), np.ones(1)
+    #: The rim may overshoot its targets' reach a little on a fast move.
+    obs_low, obs_high = np.array([0.0, *np.full(3, -2 * REACH)]), np.array([1.0, *np.full(3, 2 * REACH)])
     feedback_keys = (
         FeedbackKey("right", 0, +1, "cup forward (away from the arm's base)"),
         FeedbackKey("left", 0, -1, "cup back (towards the arm's base)"),
@@ -210,8 +215,17 @@ class BallInCup:
         return np.linspace(0.0, 1.0, self.max_steps)[:, None]
 
     def oracle(self, obs: np.ndarray) -> np.ndarray:
-        """The scripted catch at each phase (B, 1); shape (B, 3)."""
+        """The scripted catch's targets at each observed phase; shape (B, 3)."""
         return scripted_catch(self.times(obs[:, 0]))
+
+    def effector(self, obs: np.ndarray) -> np.ndarray:
+        """Where the rim is, as an offset from its rest; shape (B, 3)."""
+        return obs[:, 1:4]
+
+    def reference_effector(self, obs: np.ndarray) -> np.ndarray:
+        """Where the scripted catch has the rim at the moment of each observation, a step before
+        the target of its phase; shape (B, 3)."""
+        return scripted_catch(self.times(obs[:, 0]) - self.dt)
 
     def to_pixels(self, offsets: np.ndarray, size: tuple[int, int]) -> np.ndarray:
         """Where the drawing screen shows cup offsets (…, 3), on a surface of ``size``
