@@ -521,12 +521,16 @@ class Session:
                     shown.reset(0, rng)
                     steps = 0
                 status.seconds = steps * task.dt
-                if self.clock.frame_due():
-                    started = self.options.timer()
-                    draw()
-                    self.clock.drawn(started)
+                self.frame(draw)
         finally:
             shown.close()
+
+    def frame(self, draw: Callable[[], None]) -> None:
+        """Draw the window if a frame is due, the drawing's time given to the clock."""
+        if self.clock.frame_due():
+            started = self.options.timer()
+            draw()
+            self.clock.drawn(started)
 
     # Runs and episodes.
 
@@ -626,10 +630,7 @@ class Session:
                 status.seconds = (k + 1) * task.dt
                 if terminal[0]:
                     break
-                if self.clock.frame_due():
-                    started = self.options.timer()
-                    draw()
-                    self.clock.drawn(started)
+                self.frame(draw)
         finally:
             shown.close()
 
@@ -713,10 +714,7 @@ class Session:
                         self.controls(here, draw)
                     if ended:
                         break
-                    if self.clock.frame_due():
-                        started = self.options.timer()
-                        draw()
-                        self.clock.drawn(started)
+                    self.frame(draw)
         finally:
             self.input.placing = None
             self.input.take_placements()
