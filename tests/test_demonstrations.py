@@ -21,15 +21,16 @@ from tasks.letters.symbols import dtw_error
 PROTOCOLS = Path(__file__).parents[1] / "protocols"
 
 LETTERS = (PROTOCOLS / "example-letters.toml").read_text().replace("simulated = 3", "simulated = 2")
-TWO_CONDITIONS = LETTERS.replace('''[[stages]]
-kind = "instructions"''', '''[[conditions]]
-id = "coach-plain"
-label = "COACH without H"
-learner = "coach"
-params = { human_model = "none" }
+INSTRUCTIONS = '[[stages]]\nkind = "instructions"'
 
-[[stages]]
-kind = "instructions"''')
+
+def with_condition(condition: str) -> str:
+    """The letters' protocol with one more condition, its table's lines given."""
+    return LETTERS.replace(INSTRUCTIONS, f"[[conditions]]\n{condition}\n\n{INSTRUCTIONS}")
+
+
+TWO_CONDITIONS = with_condition('id = "coach-plain"\nlabel = "COACH without H"\nlearner = "coach"\n'
+                                'params = { human_model = "none" }')
 
 
 def demonstrations(store, participant, condition, what="action"):
@@ -75,15 +76,7 @@ def test_the_learner_starts_from_the_policy_that_fits_the_demonstrations(tmp_pat
     assert np.abs(policy - demos.mean(axis=0)).max() < 0.05
 
 
-WITH_PI2 = LETTERS.replace('''[[stages]]
-kind = "instructions"''', '''[[conditions]]
-id = "pi2"
-label = "PI²"
-learner = "pi2"
-runs = 3
-
-[[stages]]
-kind = "instructions"''')
+WITH_PI2 = with_condition('id = "pi2"\nlabel = "PI²"\nlearner = "pi2"\nruns = 3')
 
 
 def test_an_autonomous_search_after_a_demonstration_stage_starts_from_participant_r_s_demonstrations(tmp_path):
@@ -145,15 +138,7 @@ episodes = 5
         parse(teaching_first)
 
 
-MORE_DEMOS = LETTERS.replace('''[[stages]]
-kind = "instructions"''', '''[[conditions]]
-id = "demos"
-label = "More demonstrations"
-learner = "imitation"
-episodes = 6
-
-[[stages]]
-kind = "instructions"''')
+MORE_DEMOS = with_condition('id = "demos"\nlabel = "More demonstrations"\nlearner = "imitation"\nepisodes = 6')
 
 
 def test_more_demonstrations_fit_every_demonstration_so_far_after_each_episode(tmp_path):
