@@ -35,8 +35,8 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
         index.html, the whole thesis with one claims summary. Studies already in OUT are resumed,
         never overwritten, so the same command continues an interrupted job and rebuilds the
         pages of a finished one. Measured on two cores: every chapter at --scale quick about
-        seven minutes (chapter 4 alone about four); at --scale full, chapter 3 about
-        two hours, chapter 4 about 90 minutes, chapter 5 about 3½ minutes. Each experiment's
+        ten minutes (chapter 4 alone about four); at --scale full, chapter 3 about
+        two hours, chapter 4 about 90 minutes, chapter 5 about 50 minutes. Each experiment's
         time is printed as it ends.
 
         --markdown also writes OUT/report/results.md and prints it: the README's results
