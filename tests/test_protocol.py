@@ -177,6 +177,15 @@ def test_a_task_without_a_feature_map_is_refused_for_a_learner_that_needs_one(mo
         parse(LONE_CONDITION.format(task="cartpole", learner="coach", runs=""), "bad.toml")
 
 
+def test_an_anticipating_teacher_on_a_task_without_an_internal_model_is_refused():
+    text = LONE_CONDITION.format(task="bicycle", learner="coach", runs="") + "[participants.teacher]\nanticipation_s = 0.4\n"
+    with pytest.raises(ProtocolError) as caught:
+        parse(text, "bad.toml")
+    assert str(caught.value).splitlines() == [
+        "bad.toml: conditions[0].teacher.anticipation_s: bicycle has no internal model to predict with; an anticipating "
+        "teacher needs one (anticipation_s = 0 judges the state seen)"]
+
+
 def test_unreadable_file(tmp_path):
     with pytest.raises(ProtocolError, match="cannot read"):
         load(tmp_path / "missing.toml")

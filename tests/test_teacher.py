@@ -103,3 +103,59 @@ def test_rate_cap_spaces_feedback_by_its_interval_in_seconds_and_restarts_each_e
         for episode in range(2):
             h = run_episode(t, rng, episode, np.ones((100, 1)), np.zeros((100, 1)))
             assert list(np.flatnonzero(h)) == list(range(0, 100, gap))
+
+
+def drift(obs, action):
+    """A hand-checkable internal model: s_0 grows by 0.1 per step, whatever the action."""
+    return obs + 0.1
+
+
+def anticipating(**model):
+    return CorrectiveTeacher(TeacherModel(feedback_probability=1.0, **model), oracle, 1, 1, 1, 0.02, 100,
+                             forward=drift)
+
+
+def test_no_anticipation_gives_exactly_the_reactive_teachers_feedback_and_draws():
+    rng_obs = np.random.default_rng(8)
+    obs, actions = rng_obs.normal(size=(300, 1)), rng_obs.normal(size=(300, 1))
+    model = dict(delay="tamer-uniform", mistake_probability=0.1, min_alternation_s=0.15)
+    rngs = np.random.default_rng(9), np.random.default_rng(9)
+    old = run_episode(teacher(max_steps=300, **model), rngs[0], 0, obs, actions)
+    new = CorrectiveTeacher(TeacherModel(anticipation_s=0.0, prediction_spread=0.5, **model), oracle, 1, 1, 1,
+                            0.02, 300, forward=drift)
+    np.testing.assert_array_equal(run_episode(new, rngs[1], 0, obs, actions), old)
+    assert rngs[0].random() == rngs[1].random()  # the generator is left where it was
+
+
+def test_an_anticipating_teacher_judges_the_state_it_predicts():
+    # P_T(s) = s_0 = -0.3 now and the action is 0: "less". 0.1 s ahead is 5 steps of the model,
+    # s_0 = -0.3 + 5·0.1 = 0.2: "more".
+    obs, action = np.array([[-0.3]]), np.zeros((1, 1))
+    reactive, ahead = anticipating(), anticipating(anticipation_s=0.1)
+    for t in (reactive, ahead):
+        t.start_episode(0, np.random.default_rng(0), 0)
+    assert reactive.feedback(obs, action)[0, 0] == -1.0
+    assert ahead.feedback(obs, action)[0, 0] == 1.0
+
+
+def test_the_prediction_error_grows_as_the_square_root_of_the_horizon():
+    for seconds, steps in ((0.02, 1), (0.32, 16)):
+        t = CorrectiveTeacher(TeacherModel(anticipation_s=seconds, prediction_spread=0.1), oracle, 1, 1, 1, 0.02,
+                              20_000, forward=drift)
+        t.start_episode(0, np.random.default_rng(10), 0)
+        assert t.error[0].std() == pytest.approx(0.1 * np.sqrt(steps), rel=0.03)
+
+
+def test_an_anticipating_teacher_is_reproducible_from_its_seed():
+    rng_obs = np.random.default_rng(11)
+    obs, actions = rng_obs.normal(size=(200, 1)), rng_obs.normal(size=(200, 1))
+    model = dict(anticipation_s=0.4, prediction_spread=0.2, delay="tamer-uniform", feedback_probability=0.5)
+    runs = [run_episode(CorrectiveTeacher(TeacherModel(**model), oracle, 1, 1, 1, 0.02, 200, forward=drift),
+                        np.random.default_rng(12), 0, obs, actions) for _ in range(2)]
+    np.testing.assert_array_equal(*runs)
+    assert np.count_nonzero(runs[0]) > 0
+
+
+def test_an_anticipating_teacher_without_a_model_is_refused():
+    with pytest.raises(ValueError, match="needs the task's internal model"):
+        CorrectiveTeacher(TeacherModel(anticipation_s=0.4), oracle, 1, 1, 1, 0.02, 100)

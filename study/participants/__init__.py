@@ -66,15 +66,18 @@ def simulated_participants(signal: SignalKind | None, task: Task, n_runs: int, *
         return SimulatedTeleoperator(operator, task.oracle, task.operation_keys, task.action_dim, task.obs_dim, n_runs,
                                      period, task.max_steps, experience, internal_model(task))
     shape = (task.obs_dim, task.action_dim, n_runs, period, task.max_steps)
+    forward = internal_model(task) if teacher is not None and teacher.anticipation_s > 0 else None
     if signal == "correction" and watches_effector(task):
         if oracle is not None:
             raise ValueError(f"{task.name}'s teacher watches its effector; it cannot follow a learned policy")
-        source = EffectorTeacher(teacher, task.reference_effector, task.effector, *shape, feedback_dim(task))
+        source = EffectorTeacher(teacher, task.reference_effector, task.effector, *shape, feedback_dim(task),
+                                 forward=forward)
     elif signal == "correction":
-        source = CorrectiveTeacher(teacher, oracle or task.oracle, *shape)
+        source = CorrectiveTeacher(teacher, oracle or task.oracle, *shape, forward=forward)
     else:
         source = EvaluativeTeacher(teacher, oracle or task.oracle, *shape, action_low=task.action_low,
-                                   action_high=task.action_high, actions=task.discrete_actions if discrete else None)
+                                   action_high=task.action_high, actions=task.discrete_actions if discrete else None,
+                                   forward=forward)
     if gesture is not None:
         return GestureChannel(source, gesture, period, n_runs, task.max_steps, feedback_dim(task))
     return source

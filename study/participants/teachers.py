@@ -27,9 +27,23 @@ a person can, and stop once satisfied:
   0 (the default) keeps the thesis's teacher.
 - **satisfaction**: after ``satisfied_episodes`` consecutive episodes with a return of at least
   ``satisfied_return``, the teacher stops advising for the rest of the run (3.3.4).
+- **anticipation**: a person corrects a fall before it happens. With ``anticipation_s`` > 0 the
+  teacher judges the state it predicts that far ahead of the (delayed) state it saw: it rolls the
+  task's internal model (:func:`tasks.base.internal_model`) round(anticipation_s / period) steps
+  from that observation, holding the action it judges, and compares the oracle's action at the
+  predicted state with that action, h = sign(P_T(ŝ) - a). The teacher's interface sees the
+  actions taken, never the agent's policy, so holding the judged action is the prediction it can
+  make; it also asks the question a person asks: "if the cart keeps pushing like this, where
+  does the pole go, and what should it do about it now?". The prediction is off by Gaussian
+  noise of standard deviation ``prediction_spread``·√steps on every observation dimension, a
+  random walk's growth with the horizon. Both are assumptions: that people anticipate the
+  balancing tasks is the thesis's account of why they can teach them with their delay, the
+  model and its spread are ours. 0 (the default) judges the state seen, the thesis's teacher.
+  The evaluative and effector teachers anticipate the same way: they judge the predicted state.
 
 Every draw comes from the run's own generator, one block per episode, so a run's feedback does
-not depend on which other runs share its batch.
+not depend on which other runs share its batch: the uniforms of attention, delay and mistakes,
+then, only for an anticipating teacher, the normals of its prediction error.
 
 Evaluative teachers
 -------------------
@@ -93,6 +107,10 @@ class TeacherModel:
     """Stop advising once episodes reach this return (none: never stop)."""
     satisfied_episodes: Annotated[Count, Ge(1)] = 3
     """How many consecutive satisfying episodes it takes to stop."""
+    anticipation_s: Annotated[Number, Ge(0)] = 0.0
+    """How far ahead the teacher predicts the state it judges, in seconds (0: the state it saw)."""
+    prediction_spread: Annotated[Number, Ge(0)] = 0.0
+    """The prediction's error per predicted step, in observation units: an assumption."""
     policy: str | None = None
     """The id of a policy-search condition of the protocol, listed before, whose learned policy
     is P_T: the thesis's pre-trained P_pt (4.4.1, 4.7); None: the task's oracle."""
@@ -145,14 +163,23 @@ class SimulatedTeacher:
     max_steps : int
         Longest episode, the size of each episode's block of random draws.
     channels : int
+    forward : callable, optional
+        The task's internal model, ``(obs (B, n), action (B, D)) -> next obs``; an anticipating
+        teacher predicts with it.
     """
 
     def __init__(self, model: TeacherModel, oracle: Callable[[np.ndarray], np.ndarray], obs_dim: int,
-                 action_dim: int, n_runs: int, period: float, max_steps: int, channels: int):
+                 action_dim: int, n_runs: int, period: float, max_steps: int, channels: int,
+                 forward: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None):
         self.model = model
         self.oracle = oracle
         self.period = period
         self.max_steps = max_steps
+        self.horizon = round(model.anticipation_s / period)
+        if self.horizon and forward is None:
+            raise ValueError("an anticipating teacher needs the task's internal model, and it has none")
+        self.forward = forward
+        self.error = np.zeros((n_runs, max_steps, obs_dim)) if self.horizon else None
         window = window_length(model.delay, period)
         self.seen = History(n_runs, window, obs=(obs_dim,), action=(action_dim,))
         self.give = np.zeros((n_runs, max_steps), dtype=bool)
@@ -171,6 +198,9 @@ class SimulatedTeacher:
         self.give[run] = u[:, 0] < epsilon
         self.delay[run] = delay_steps(m.delay, self.period, u[:, 1])
         self.flip[run] = u[:, 2:] < m.mistake_probability
+        if self.error is not None:  # after the uniforms, so a teacher that does not anticipate draws as before
+            z = rng.standard_normal(self.error.shape[1:])
+            self.error[run] = m.prediction_spread * np.sqrt(self.horizon) * z
         self.seen.start_episode(run)
         self.last_sign[run] = 0.0
         self.last_time[run] = -np.inf
@@ -180,13 +210,25 @@ class SimulatedTeacher:
         self.seen.push(obs=obs, action=action)
         runs, t = np.arange(len(obs)), self.seen.steps - 1  # the step within the episode
         delay = self.delay[runs, t]
-        h = self._judge(self.seen.recall("obs", delay), self.seen.recall("action", delay))
-        h *= (self.give[runs, t] & self.seen.seen(delay))[:, None]
+        given = self.give[runs, t] & self.seen.seen(delay)
+        action = self.seen.recall("action", delay)
+        h = self._judge(self._anticipate(self.seen.recall("obs", delay), action, t, given), action)
+        h *= given[:, None]
         h = np.where(self.flip[runs, t], -h, h)
         h, self.last_sign, self.last_time = cap_alternation(
             h, self.last_sign, self.last_time, (t * self.period)[:, None], self.model.min_alternation_s,
             self.model.min_interval_s)
         return h
+
+    def _anticipate(self, obs: np.ndarray, action: np.ndarray, t: np.ndarray, given: np.ndarray) -> np.ndarray:
+        """The state the teacher predicts ``horizon`` steps after ``obs`` if ``action`` is held, with
+        its error; ``obs`` itself when it does not anticipate, or when no run gets feedback now
+        (the rollout costs a model step per predicted step)."""
+        if self.error is None or not given.any():
+            return obs
+        for _ in range(self.horizon):
+            obs = self.forward(obs, action)
+        return obs + self.error[np.arange(len(obs)), t]
 
     def _judge(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """The true signs (B, channels) for actions (B, D) taken in observations (B, n)."""
@@ -223,13 +265,17 @@ class CorrectiveTeacher(SimulatedTeacher):
         Longest episode, the size of each episode's block of random draws.
     channels : int, optional
         The signs per step, when they are not one per action dimension (:class:`EffectorTeacher`).
+    forward : callable, optional
+        The task's internal model, for an anticipating teacher.
     """
 
     kind = "correction"
 
     def __init__(self, model: TeacherModel, oracle: Callable[[np.ndarray], np.ndarray], obs_dim: int,
-                 action_dim: int, n_runs: int, period: float, max_steps: int, channels: int | None = None):
-        super().__init__(model, oracle, obs_dim, action_dim, n_runs, period, max_steps, channels=channels or action_dim)
+                 action_dim: int, n_runs: int, period: float, max_steps: int, channels: int | None = None,
+                 forward: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None):
+        super().__init__(model, oracle, obs_dim, action_dim, n_runs, period, max_steps, channels=channels or action_dim,
+                         forward=forward)
 
     def feedback(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """The corrections h (B, channels) for the step just executed with ``action`` in ``obs``."""
@@ -257,8 +303,9 @@ class EffectorTeacher(CorrectiveTeacher):
 
     def __init__(self, model: TeacherModel, reference: Callable[[np.ndarray], np.ndarray],
                  effector: Callable[[np.ndarray], np.ndarray], obs_dim: int, action_dim: int, n_runs: int,
-                 period: float, max_steps: int, channels: int):
-        super().__init__(model, reference, obs_dim, action_dim, n_runs, period, max_steps, channels)
+                 period: float, max_steps: int, channels: int,
+                 forward: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None):
+        super().__init__(model, reference, obs_dim, action_dim, n_runs, period, max_steps, channels, forward)
         self.effector = effector
 
     def _judge(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
@@ -326,6 +373,8 @@ class EvaluativeTeacher(SimulatedTeacher):
         The discrete learner's action set (TAMER); leave out for a continuous learner (ACTAMER).
     tolerance : float
         For continuous learners, the acceptable error per dimension as a fraction of the range.
+    forward : callable, optional
+        The task's internal model, for an anticipating teacher.
 
     Notes
     -----
@@ -342,10 +391,11 @@ class EvaluativeTeacher(SimulatedTeacher):
 
     def __init__(self, model: TeacherModel, oracle: Callable[[np.ndarray], np.ndarray], obs_dim: int,
                  action_dim: int, n_runs: int, period: float, max_steps: int, *, action_low: np.ndarray,
-                 action_high: np.ndarray, actions: np.ndarray | None = None, tolerance: float = 0.25):
+                 action_high: np.ndarray, actions: np.ndarray | None = None, tolerance: float = 0.25,
+                 forward: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None):
         if not 0 < tolerance <= 1:
             raise ValueError(f"tolerance is a fraction of the action range in (0, 1], not {tolerance}")
-        super().__init__(model, oracle, obs_dim, action_dim, n_runs, period, max_steps, channels=1)
+        super().__init__(model, oracle, obs_dim, action_dim, n_runs, period, max_steps, channels=1, forward=forward)
         self.low = np.asarray(action_low, dtype=float)
         self.high = np.asarray(action_high, dtype=float)
         self.actions = None if actions is None else np.asarray(actions, dtype=float)

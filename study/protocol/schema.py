@@ -47,7 +47,7 @@ from study.protocol.limits import (
     MAX_SUBSETS,
 )
 from tasks import TASKS, Task, make_task, task_class
-from tasks.base import corrects_in_task_space
+from tasks.base import corrects_in_task_space, internal_model
 
 Slug = Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9-]*$")]
 TaskName = Literal[tuple(TASKS)]  # type: ignore[valid-type]
@@ -411,6 +411,7 @@ class Protocol(Strict):
         for i, condition in enumerate(self.conditions):
             _check_task_fits(i, condition, task, self.features is not None)
             _check_teacher_policy(i, condition, self.conditions[:i])
+            _check_anticipation(i, condition, task)
         ids = [c.id for c in self.conditions]
         power = self.analysis.power
         named = [("analysis.reference", self.analysis.reference)]
@@ -569,6 +570,14 @@ def _check_teacher_policy(index: int, condition: ConditionBase, earlier: list[Co
         listed = f"the earlier ones are {', '.join(learners)}" if learners else "there is none before it"
         raise ValueError(f"conditions[{index}].teacher.policy: {policy!r} is not a policy-search condition listed "
                          f"before this one (cem, pibb or pibb-cma); {listed}")
+
+
+def _check_anticipation(index: int, condition: ConditionBase, task: Task) -> None:
+    """An anticipating teacher predicts through the task's internal model: the task needs one."""
+    teacher = getattr(condition, "teacher", None)
+    if teacher is not None and teacher.anticipation_s > 0 and internal_model(task) is None:
+        raise ValueError(f"conditions[{index}].teacher.anticipation_s: {task.name} has no internal model to predict "
+                         "with; an anticipating teacher needs one (anticipation_s = 0 judges the state seen)")
 
 
 def _inherit(condition: Any, rows: dict, models: dict[str, dict]) -> Any:
