@@ -41,6 +41,16 @@ a person can, and stop once satisfied:
   model and its spread are ours. 0 (the default) judges the state seen, the thesis's teacher.
   The evaluative and effector teachers anticipate the same way: they judge the predicted state.
 
+  Measured (protocols/example-anticipation.toml, COACH on Cart-Pole, 10 participants × 2 runs,
+  60 episodes): with TAMER's U(0.2, 0.6) s delay and 0.4 s of anticipation this teacher does not
+  teach the pole: the mean curve peaks at 526 steps and ends at 142, against a peak of 1,768 and
+  an end of 131 without anticipation; without the prediction error it ends at 185. With no
+  delay the same anticipating teacher teaches far more (the curve peaks at 4,484 and ends at
+  2,873). A likely cause, not tested: holding one action for 0.4 s carries the pole far enough
+  that the oracle's action at ŝ is nearly always saturated, so the correction is a bang-bang
+  sign of the pole's unstable mode and ignores the cart, and the delay's credit still spreads
+  it over 20 steps.
+
 Every draw comes from the run's own generator, one block per episode, so a run's feedback does
 not depend on which other runs share its batch: the uniforms of attention, delay and mistakes,
 then, only for an anticipating teacher, the normals of its prediction error.
