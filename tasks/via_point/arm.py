@@ -80,6 +80,7 @@ from tasks.via_point.one_dof import (
     BETA,
     FINAL_PHASE,
     MAX_FORCING,
+    Movement,
     acceleration,
     forcing_of,
     phase,
@@ -112,28 +113,15 @@ def reference_joints(z: np.ndarray, via: np.ndarray, goal: np.ndarray) -> tuple[
 
 
 @dataclass(frozen=True)
-class ViaPointArm:
-    """A planar arm's via-point movement in the joint space. See the module docstring.
-
-    Attributes
-    ----------
-    max_steps : int
-        Steps per movement: 50 of 0.01 s.
-    speed : float
-        Live pacing factor.
-    """
-
-    max_steps: int = 50
-    speed: float = 1.0
+class ViaPointArm(Movement):
+    """A planar arm's via-point movement in the joint space. See the module docstring."""
 
     dofs: ClassVar[int]
     return_label = "return (−cost (5.7))"
-    dt = 0.01  # s per step
     via_point = VIA_POINT_ARM
     feedback_keys = CARTESIAN_KEYS
     feedback_dim = 2
     feedback_names = ("x", "y")
-    operation_keys = ()
     defaults: ClassVar[LearningDefaults] = LearningDefaults(
         FeatureGrid((phase(np.linspace(0.0, DURATION, BASIS_FUNCTIONS)),), kind="dmp"),
         params={"coach": {"e": (CORRECTION, CORRECTION), "beta": 0.3, "per_state_step": True}},
@@ -210,9 +198,6 @@ class ViaPointArm:
         cost = acceleration_cost(self.acceleration(state[:, :d], state[:, d:2 * d], f))
         at_via = next_state[:, -1] == via_step(self.dt)
         return -(cost + np.where(at_via, via_miss_arm(end_effector(next_state[:, :d])), 0.0))
-
-    def terminated(self, state: np.ndarray) -> np.ndarray:
-        return np.zeros(len(state), dtype=bool)
 
     @cached_property
     def via_pose(self) -> np.ndarray:

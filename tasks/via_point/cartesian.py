@@ -78,6 +78,7 @@ from tasks.via_point.one_dof import (
     BASIS_FUNCTIONS,
     BETA,
     MAX_FORCING,
+    Movement,
     acceleration,
     forcing_of,
     phase,
@@ -86,23 +87,11 @@ from tasks.via_point.one_dof import (
 
 
 @dataclass(frozen=True)
-class ViaPointCartesian:
-    """A planar arm's via-point movement in the Cartesian space. See the module docstring.
-
-    Attributes
-    ----------
-    max_steps : int
-        Steps per movement: 50 of 0.01 s.
-    speed : float
-        Live pacing factor.
-    """
-
-    max_steps: int = 50
-    speed: float = 1.0
+class ViaPointCartesian(Movement):
+    """A planar arm's via-point movement in the Cartesian space. See the module docstring."""
 
     dofs: ClassVar[int]
     return_label = "return (−cost (5.7))"
-    dt = 0.01  # s per step
     via_point = VIA_POINT_ARM
     obs_dim = 3
     #: the end effector within the reach, and the rounding of a sum of D links of 1/D
@@ -112,7 +101,6 @@ class ViaPointCartesian:
     action_low, action_high = np.full(2, -MAX_FORCING), np.full(2, MAX_FORCING)
     discrete_actions = np.array([[-MAX_FORCING] * 2, [0.0, 0.0], [MAX_FORCING] * 2])
     feedback_keys = CARTESIAN_KEYS
-    operation_keys = ()
     defaults: ClassVar[LearningDefaults] = LearningDefaults(
         FeatureGrid((phase(np.linspace(0.0, DURATION, BASIS_FUNCTIONS)),), kind="dmp"),
         params={"coach": {"e": (ALPHA * BETA * CORRECTION,) * 2, "beta": 0.3, "per_state_step": True}},
@@ -168,9 +156,6 @@ class ViaPointCartesian:
         cost = acceleration_cost((after - 2 * now + before) / self.dt**2)
         at_via = next_state[:, -1] == via_step(self.dt)
         return -(cost + np.where(at_via, via_miss_arm(end_effector(after)), 0.0))
-
-    def terminated(self, state: np.ndarray) -> np.ndarray:
-        return np.zeros(len(state), dtype=bool)
 
     def oracle(self, obs: np.ndarray) -> np.ndarray:
         """The forcing terms of the reference movement's end effector at each phase; shape (B, 2)."""

@@ -105,8 +105,9 @@ def reference(t: np.ndarray, via: float | np.ndarray = VIA_POINT_1D,
 
 
 @dataclass(frozen=True)
-class ViaPoint1D:
-    """The 1-DoF via-point movement. See the module docstring.
+class Movement:
+    """What every via-point movement shares: 0.5 s in steps of 0.01 s, never ended early, no
+    teleoperation.
 
     Attributes
     ----------
@@ -119,9 +120,19 @@ class ViaPoint1D:
     max_steps: int = 50
     speed: float = 1.0
 
+    dt = 0.01  # s per step
+    operation_keys = ()
+
+    def terminated(self, state: np.ndarray) -> np.ndarray:
+        return np.zeros(len(state), dtype=bool)
+
+
+@dataclass(frozen=True)
+class ViaPoint1D(Movement):
+    """The 1-DoF via-point movement. See the module docstring."""
+
     name = "via-point-1dof"
     return_label = "return (−cost (5.6), 10⁸ (G − y₃₀₀ₘₛ)²)"
-    dt = 0.01  # s per step
     state_dim = 3  # position, velocity, steps taken
     obs_dim = 1
     action_dim = 1
@@ -132,7 +143,6 @@ class ViaPoint1D:
         FeedbackKey("up", 0, +1, "more forcing: push the point up sooner"),
         FeedbackKey("down", 0, -1, "less forcing: hold the point down"),
     )
-    operation_keys = ()
     discrete_actions = np.array([[-MAX_FORCING], [0.0], [MAX_FORCING]])
     defaults: ClassVar[LearningDefaults] = LearningDefaults(
         FeatureGrid((phase(np.linspace(0.0, DURATION, BASIS_FUNCTIONS)),), kind="dmp"),
@@ -156,9 +166,6 @@ class ViaPoint1D:
         """Minus (5.6) at the step that ends at 300 ms, 0 at the others."""
         at_via = next_state[:, 2] == via_step(self.dt)
         return np.where(at_via, -via_miss_1d(next_state[:, 0]), 0.0)
-
-    def terminated(self, state: np.ndarray) -> np.ndarray:
-        return np.zeros(len(state), dtype=bool)
 
     def oracle(self, obs: np.ndarray) -> np.ndarray:
         """The reference movement's forcing term at each phase (B, 1); shape (B, 1)."""
