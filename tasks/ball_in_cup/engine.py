@@ -112,6 +112,8 @@ class BallInCupWorld:
         The rim's centre at the rest pose, where every run starts (m).
     commanded : array, shape (B, 7)
         The joint angles each run's motors were last sent to (rad).
+    rows : array, shape (B, 20)
+        Each run's state as read from the engine after its start or its last control step.
     step_index : array of int, shape (B,)
         Control steps taken in each run's roll-out.
     peak : array, shape (B,)
@@ -146,6 +148,7 @@ class BallInCupWorld:
         self.peak = np.zeros(n_runs)
         self.crossed = np.zeros(n_runs, dtype=bool)
         self.actions: list[list[np.ndarray]] = [[] for _ in range(n_runs)]
+        self.rows = np.zeros((n_runs, STATE_DIM))
         for run in range(n_runs):
             self._start(run)
         self.home = self.states[0, RIM].copy()
@@ -187,7 +190,7 @@ class BallInCupWorld:
         self.step_index[run] = 0
         self.crossed[run] = False
         self.actions[run] = []
-        row = self._read(run)
+        self.rows[run] = row = self._read(run)
         self.peak[run] = rim_height(row[BALL], row[RIM])
 
     def _effector(self, run: int) -> np.ndarray:
@@ -225,8 +228,9 @@ class BallInCupWorld:
         """Every run's state, shape (B, 20): the rim's centre, the cup's axis (a unit vector out
         through the rim), the ball's centre and velocity, the arm's joint angles and the time
         into the roll-out (columns :data:`RIM`, :data:`AXIS`, :data:`BALL`, :data:`BALL_VELOCITY`,
-        :data:`JOINTS`, :data:`TIME`)."""
-        return self._rows(list(range(len(self.arms))))
+        :data:`JOINTS`, :data:`TIME`). They are read from the engine once, after each start and
+        control step (:attr:`rows`), however often they are asked for."""
+        return self.rows.copy()
 
     def reset(self, run: int, rng: np.random.Generator, scenario: int | None = None) -> None:
         """Start the run's roll-out at rest (:meth:`_start`); nothing is drawn, the start is fixed."""
@@ -238,7 +242,7 @@ class BallInCupWorld:
         """Each run's phase, the step over the last step in [0, 1], and its rim's offset from
         :attr:`home`; shape (B, 4)."""
         last = self.task.max_steps - 1
-        return np.column_stack([np.minimum(self.step_index, last) / last, self.states[:, RIM] - self.home])
+        return np.column_stack([np.minimum(self.step_index, last) / last, self.rows[:, RIM] - self.home])
 
     def solve(self, rim_target: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """The joint angles (rad, shape (7,)) that put the rim's centre at ``rim_target`` with the
@@ -281,7 +285,7 @@ class BallInCupWorld:
     def _advance(self, runs: list[int], action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` for some of the runs, their actions of shape (len(runs), 3)."""
         p, c = self._p, self.constants
-        before = self._rows(runs)
+        before = self.rows[runs]
         solutions = np.array([self.solve(target, row[JOINTS]) for target, row in zip(action, before)])
         commanded = self.commanded[runs]
         targets = limited_step(commanded, solutions, c.max_joint_velocity * c.control_period)
@@ -301,7 +305,8 @@ class BallInCupWorld:
         self.step_index[runs] += 1
         for run, target in zip(runs, action):
             self.actions[run].append(target.copy())
-        return self._reward(runs, before, self._rows(runs)), self.step_index[runs] >= self.task.max_steps
+        self.rows[runs] = after = self._rows(runs)
+        return self._reward(runs, before, after), self.step_index[runs] >= self.task.max_steps
 
     def _pull_strings(self, runs: list[int]) -> None:
         """Apply each run's string force to its ball and its reaction to the cup, for one engine

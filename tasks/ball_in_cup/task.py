@@ -207,7 +207,7 @@ class BallInCup:
     def reference(self) -> np.ndarray:
         """The scripted catch, one rim offset per control step, shape (T, 3): what a simulated
         demonstrator copies (its unit, the metre, is the demonstrator's size)."""
-        return scripted_catch(self.times(self.demonstration_obs[:, 0]))
+        return self.oracle(self.demonstration_obs)
 
     @property
     def demonstration_obs(self) -> np.ndarray:
