@@ -121,8 +121,9 @@ def load_study(study_file: str | Path) -> Study:
         meta, episodes, planned, metrics = store.meta(), store.episodes(), store.episodes_planned(), store.metrics()
         simulations = store.simulations()
         written = parse(meta["protocol_text"], meta["protocol_path"], METRICS)
-        strokes = first_strokes(store, episodes) if hasattr(written.task.make(), "symbol") else {}
-        policies = final_policies(store, episodes) if hasattr(written.task.make(), "joints") else None
+        task = written.task.make()
+        strokes = first_strokes(store, episodes) if hasattr(task, "symbol") else {}
+        policies = final_policies(store, episodes) if hasattr(task, "joints") else None
     finally:
         store.close()
     return Study(scaled(written, meta["scale"]), written, meta, episodes, planned, metrics, simulations, strokes,

@@ -567,14 +567,7 @@ class Session:
         try:
             for episode in range(done, job.episodes):
                 events = self.earlier_drawing(earlier, episode) or self.draw(shown, job, episode)
-                source.drawn[episode] = path_of(events, shown.max_steps, shown.from_pixels)
-                batch.episode[0] = episode
-                batch.start_episode(0)
-                ended = False
-                while not ended:  # unpaced: the arm writes the drawn path at once
-                    ended = bool(batch.step()[0])
-                self.store.commit([replace(batch.record(0), events=events)])
-                self.committed += 1
+                self.commit_drawn(batch, source, shown, episode, events)
         finally:
             batch.close()
 
@@ -594,16 +587,21 @@ class Session:
             for episode in range(done, job.episodes):
                 status.episode = f"{episode + 1}/{job.episodes}"
                 self.watch(batch, status, Place("episode", condition.id, job.stage, job.run, episode))
-                events = self.draw(task, job, episode)
-                source.drawn[episode] = path_of(events, task.max_steps, task.from_pixels)
-                batch.episode[0] = episode
-                batch.start_episode(0)
-                while not batch.step()[0]:
-                    pass
-                self.store.commit([replace(batch.record(0), events=events)])
-                self.committed += 1
+                self.commit_drawn(batch, source, task, episode, self.draw(task, job, episode))
         finally:
             batch.close()
+
+    def commit_drawn(self, batch: Batch, source: DrawnDemonstrations, task, episode: int,
+                     events: list[InputEvent]) -> None:
+        """Run the batch's episode with the path the drawing ``events`` give (of ``task``),
+        unpaced, at once, and commit it with the events."""
+        source.drawn[episode] = path_of(events, task.max_steps, task.from_pixels)
+        batch.episode[0] = episode
+        batch.start_episode(0)
+        while not batch.step()[0]:
+            pass
+        self.store.commit([replace(batch.record(0), events=events)])
+        self.committed += 1
 
     def watch(self, batch: Batch, status: Status, place: Place) -> None:
         """After SPACE, the run's present policy performs one episode at the task's pace, in a world
