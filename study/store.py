@@ -5,7 +5,7 @@ Tables
 meta       key/value provenance: schema version, protocol text and sha256, versions, seed
 runs       one row per planned run: participant, condition, stage, run, spawn key
 episodes   one row per finished episode: return, length, corrections, whether it terminated
-traces     the episode's steps (npz: obs, action, h, reward), every ``stride``-th step
+traces     the episode's steps (arrays: obs, action, h, reward), every ``stride``-th step
 snapshots  the learner's and teacher's state and the run's generator at the episode's end
 events     live sessions: every raw input event, its wall-clock time and the control step it
            was applied at
@@ -18,12 +18,26 @@ parameters simulated participants' own models, drawn from a population or copied
 
 An episode, its trace and its snapshot are committed in one transaction, so a crash loses at
 most the episodes in progress, and every committed one can be resumed from exactly.
+
+The codec
+---------
+Traces and snapshots are blobs of named arrays (:func:`pack`): byte-shuffled (:func:`shuffle`),
+then compressed by zstd at level 3. ``benchmarks/snapshot_codecs.py`` measured it on the
+bicycle's snapshots against ``np.savez_compressed``, the codec before: on continuous SARSA's
+77,175 float64 weights it packs in 1-1.5 ms instead of 44-83, unpacks in 0.5-0.8 ms instead of
+3, and is 18% smaller, because a weight's sign and exponent bytes, alike across neighbours,
+then stand together; zlib or zstd without the shuffle gain nothing on the near-random
+mantissas, and only zstd's slowest level (19: 140 ms, 12% smaller) comes near. The tabular Q,
+mostly its initial values, gets larger (5 to 9 kB at quick scale's last episode), which is
+negligible beside. Old files stay readable: :func:`unpack` tells the codec by the blob's first
+bytes, a zstd frame or the npz's zip archive.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import sqlite3
 from contextlib import contextmanager
@@ -33,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import zstandard
 
 from study.filesystem import Lock, LockHeld, sync_folder
 from study.interfaces import EpisodeRecord, InputEvent
@@ -120,15 +135,55 @@ class StoreError(RuntimeError):
     """A study file that cannot be created, opened or written."""
 
 
+#: How a blob of arrays begins: a zstd frame (:func:`pack`), or a zip archive, the npz that
+#: ``np.savez_compressed`` wrote into study files before (``PK\x03\x04``, or ``PK\x05\x06`` for no arrays).
+ZSTD_MAGIC = zstandard.FRAME_HEADER
+NPZ_MAGIC = b"PK"
+
+#: zstd's level for snapshots and traces (``benchmarks/snapshot_codecs.py``).
+ZSTD_LEVEL = 3
+
+
 def pack(arrays: dict[str, np.ndarray]) -> bytes:
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    return buffer.getvalue()
+    """The arrays as one blob: byte-shuffled (:func:`shuffle`), then compressed by zstd."""
+    return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(shuffle(arrays))
 
 
 def unpack(blob: bytes) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(blob)) as data:
-        return {k: data[k] for k in data.files}
+    """The arrays of a blob that :func:`pack` wrote, or of an npz from an older study file."""
+    head = bytes(blob[: len(ZSTD_MAGIC)])
+    if head == ZSTD_MAGIC:
+        return unshuffle(zstandard.ZstdDecompressor().decompress(blob))
+    if head.startswith(NPZ_MAGIC):
+        with np.load(io.BytesIO(blob)) as data:
+            return {k: data[k] for k in data.files}
+    raise StoreError(f"a blob of arrays in an unknown format (it begins {head!r})")
+
+
+def shuffle(arrays: dict[str, np.ndarray]) -> bytes:
+    """The arrays' names, dtypes and shapes (a JSON header after its length, 4 bytes), then each
+    array's bytes grouped by their place in an element: every element's first byte, then every
+    second byte, and so on (the shuffle filter of HDF5 and Blosc). Neighbouring weights share
+    their sign and exponent bytes, which then stand together and compress well, where the
+    mantissas' low bytes, near random, do not."""
+    arrays = {name: np.asarray(a) for name, a in arrays.items()}
+    header = json.dumps([[name, a.dtype.str, a.shape] for name, a in arrays.items()]).encode()
+    planes = [np.ascontiguousarray(a).reshape(-1).view(np.uint8).reshape(a.size, a.dtype.itemsize).T.tobytes()
+              for a in arrays.values()]
+    return b"".join([len(header).to_bytes(4, "little"), header, *planes])
+
+
+def unshuffle(payload: bytes) -> dict[str, np.ndarray]:
+    """The arrays that :func:`shuffle` laid out, each a writable array of its own."""
+    length = int.from_bytes(payload[:4], "little")
+    offset, out = 4 + length, {}
+    for name, dtype, shape in json.loads(payload[4:offset]):
+        dtype = np.dtype(dtype)
+        count = math.prod(shape)
+        planes = np.frombuffer(payload, np.uint8, count * dtype.itemsize, offset).reshape(dtype.itemsize, count)
+        out[name] = planes.T.copy().view(dtype).reshape(shape)
+        offset += count * dtype.itemsize
+    return out
 
 
 class Store:

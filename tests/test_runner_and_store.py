@@ -1,5 +1,6 @@
 """The runner and the study file: repeatability, batch independence, crash safety, resume."""
 
+import io
 import os
 import signal
 import sqlite3
@@ -20,7 +21,7 @@ from study.protocol.plan import build_plan
 from study.running import Batch, DivergedError, build_batch, simulate
 from study.running.assembly import build_learner, build_participants
 from study.running.simulate import run_batch
-from study.store import Store, StoreError, check_study_file, set_aside
+from study.store import Store, StoreError, check_study_file, pack, set_aside, unpack
 from tasks.cartpole import CartPole
 
 QUICK = (Path(__file__).parents[1] / "protocols" / "example-quick.toml").read_text()
@@ -267,6 +268,21 @@ def test_a_batch_regrouped_as_its_runs_finish_gives_the_records_of_one_uninterru
     store.close()
     assert batches > 1  # it did regroup
     assert recorded == {(ids[jobs[r.run_id].spawn_key], r.episode): r.episode_return for r in whole}
+
+
+def test_blobs_of_the_old_codec_still_unpack():
+    arrays = {"w": np.random.default_rng(3).random((9, 40)), "streak": np.array([2]), "selected": np.array(1),
+              "flags": np.array([True, False]), "empty": np.zeros((0, 3), np.float32), "label": np.array(["ab", "c"])}
+    for given in (arrays, {}):  # a teleoperation run's snapshot has no arrays (an npz of 22 bytes)
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **given)
+        for blob in (buffer.getvalue(), pack(given)):
+            back = unpack(blob)
+            assert back.keys() == given.keys()
+            assert all(np.array_equal(back[k], v) and back[k].dtype == v.dtype and back[k].shape == v.shape
+                       for k, v in given.items())
+    with pytest.raises(StoreError, match="unknown format"):
+        unpack(b"not an array")
 
 
 def test_each_simulation_logs_its_wall_time_and_episodes_and_files_without_the_log_still_read(tmp_path):
