@@ -294,3 +294,5 @@ class EpisodeRecord:
     events: list[InputEvent] = field(default_factory=list)
     timing: EpisodeTiming | None = None
     metrics: dict[str, float] = field(default_factory=dict)
+    keep_snapshot: bool = True
+    """Whether the study file keeps ``state`` and ``generator`` (``[record] snapshot_every``)."""

@@ -6,7 +6,9 @@ meta       key/value provenance: schema version, protocol text and sha256, versi
 runs       one row per planned run: participant, condition, stage, run, spawn key
 episodes   one row per finished episode: return, length, corrections, whether it terminated
 traces     the episode's steps (arrays: obs, action, h, reward), every ``stride``-th step
-snapshots  the learner's and teacher's state and the run's generator at the episode's end
+snapshots  the learner's and teacher's state and the run's generator at the episode's end: of a
+           simulated run every ``[record] snapshot_every``-th episode and its last, of a live
+           one every episode
 events     live sessions: every raw input event, its wall-clock time and the control step it
            was applied at
 timing     live sessions: each episode's control period, late steps, largest lateness, jitter
@@ -16,8 +18,11 @@ sessions   live sessions: who, in which condition order, when, and whether finis
 parameters simulated participants' own models, drawn from a population or copied from a profile:
            one row per participant, condition, role and field (made only by a study that has them)
 
-An episode, its trace and its snapshot are committed in one transaction, so a crash loses at
-most the episodes in progress, and every committed one can be resumed from exactly.
+An episode, its trace and its snapshot (where it keeps one) are committed in one transaction,
+synced to disk (``synchronous = FULL``) before the next batch step, so a crash loses at most the
+episodes in progress. A resume continues each run from its last kept snapshot and simulates
+again the episodes recorded after it, checking each against its record
+(:meth:`Store.check_recorded`) and writing nothing for it.
 
 The codec
 ---------
@@ -258,15 +263,22 @@ class Store:
     def episodes_planned(self) -> int:
         return self.db.execute("SELECT COALESCE(SUM(episodes_planned), 0) FROM runs").fetchone()[0]
 
+    def latest_snapshot(self, run_id: int) -> tuple[int, dict[str, np.ndarray], dict] | None:
+        """The run's last kept snapshot: its episode, state and generator; None if it has none."""
+        row = self.db.execute("SELECT episode, state, generator FROM snapshots WHERE run_id = ?"
+                              " ORDER BY episode DESC LIMIT 1", (run_id,)).fetchone()
+        return None if row is None else (row[0], unpack(row[1]), json.loads(row[2]))
+
     def last_snapshot(self, run_id: int) -> tuple[dict[str, np.ndarray], dict]:
-        """The state and generator saved at the run's last committed episode."""
-        state, generator = self.db.execute(
-            "SELECT state, generator FROM snapshots WHERE run_id = ? ORDER BY episode DESC LIMIT 1",
-            (run_id,)).fetchone()
-        return unpack(state), json.loads(generator)
+        """The state and generator of the run's last kept snapshot: of its last episode once the
+        run is finished (a run always keeps that one), of an earlier one while it is not."""
+        latest = self.latest_snapshot(run_id)
+        if latest is None:
+            raise StoreError(f"{self.path}: run {run_id} has no snapshot recorded")
+        return latest[1], latest[2]
 
     def commit(self, records: list[EpisodeRecord]) -> None:
-        """Write finished episodes, with their traces and snapshots, in one transaction."""
+        """Write finished episodes, with their traces and the snapshots they keep, in one transaction."""
         with self._writing("record the episode"):
             for r in records:
                 self.db.execute("INSERT INTO episodes VALUES (?, ?, ?, ?, ?, ?)",
@@ -274,8 +286,9 @@ class Store:
                 if r.trace is not None:
                     self.db.execute("INSERT INTO traces VALUES (?, ?, ?, ?)",
                                     (r.run_id, r.episode, r.trace_stride, pack(r.trace)))
-                self.db.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?)",
-                                (r.run_id, r.episode, pack(r.state), json.dumps(r.generator)))
+                if r.keep_snapshot:
+                    self.db.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?)",
+                                    (r.run_id, r.episode, pack(r.state), json.dumps(r.generator)))
                 self.db.executemany("INSERT INTO events VALUES (?, ?, ?, ?, ?, ?, ?)",
                                     [(r.run_id, r.episode, *astuple(e)) for e in r.events])
                 self.db.executemany("INSERT INTO metrics VALUES (?, ?, ?, ?)",
@@ -283,6 +296,28 @@ class Store:
                 if r.timing is not None:
                     self.db.execute("INSERT INTO timing VALUES (?, ?, ?, ?, ?, ?)",
                                     (r.run_id, r.episode, *astuple(r.timing)))
+
+    def check_recorded(self, records: list[EpisodeRecord]) -> None:
+        """Compare episodes simulated again with their records, and write nothing: a StoreError
+        names the first that differs (its return, length, corrections, end, trace or measures)."""
+        for r in records:
+            row = self.db.execute("SELECT episode_return, length, corrections, terminated FROM episodes"
+                                  " WHERE run_id = ? AND episode = ?", (r.run_id, r.episode)).fetchone()
+            trace = self.db.execute("SELECT stride, data FROM traces WHERE run_id = ? AND episode = ?",
+                                    (r.run_id, r.episode)).fetchone()
+            metrics = dict(self.db.execute("SELECT name, value FROM metrics WHERE run_id = ? AND episode = ?",
+                                           (r.run_id, r.episode)))
+            differs = ("it is not recorded" if row is None
+                       else "its return, length, corrections or end" if tuple(row) != (
+                           r.episode_return, r.length, r.corrections, int(r.terminated))
+                       else "its trace" if not _same_trace(r, trace)
+                       else "its measures" if metrics != r.metrics else None)
+            if differs:
+                raise StoreError(
+                    f"{self.path}: run {r.run_id}, episode {r.episode + 1}, simulated again from the run's last "
+                    f"snapshot, differs from its record ({differs}); the study was recorded by other code or on "
+                    "another machine (its meta table says which): resume it there, or start a new study with "
+                    "another --out")
 
     def log_simulation(self, started: str, seconds: float, episodes: int, git_commit: str) -> None:
         """Add one simulation's wall time, its episodes recorded and its code to the log."""
@@ -406,6 +441,15 @@ class Store:
             if self.db.in_transaction:
                 self.db.execute("ROLLBACK")
             raise
+
+
+def _same_trace(record: EpisodeRecord, row: tuple | None) -> bool:
+    """Whether an episode's trace, as simulated again, is the one recorded (``row``: stride, data)."""
+    if record.trace is None or row is None:
+        return record.trace is None and row is None
+    recorded = unpack(row[1])
+    return (row[0] == record.trace_stride and recorded.keys() == record.trace.keys()
+            and all(recorded[k].dtype == v.dtype and np.array_equal(recorded[k], v) for k, v in record.trace.items()))
 
 
 def _now() -> str:

@@ -44,6 +44,54 @@ def episode_table(path):
     return rows, snapshots
 
 
+def every_table(path):
+    """Every table of a study file but the simulations' log (wall times), each as the sorted
+    list of its rows; the meta table without the time the file was created."""
+    db = sqlite3.connect(path)
+    names = [name for (name,) in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+             if name != "simulations"]
+    tables = {name: sorted(db.execute(f"SELECT * FROM {name}").fetchall(), key=repr) for name in names}
+    db.close()
+    tables["meta"] = [row for row in tables["meta"] if row[0] != "created_utc"]
+    return tables
+
+
+def evaluated(episodes: int, record: str = "", evaluations: int = 7, participants: int = 2) -> str:
+    """A small study with an evaluation stage: COACH taught to dribble in 3-D by simulated
+    participants (2 runs of ``episodes`` episodes each), each run's final policy then evaluated
+    for ``evaluations`` episodes; ``record`` is the [record] table's lines."""
+    return f"""
+[study]
+name = "evaluated"
+title = "teaching, then evaluation"
+seed = 9
+
+[task]
+name = "dribbling-3d"
+max_steps = 120
+
+[[conditions]]
+id = "coach-3d"
+label = "COACH 3-D"
+learner = "coach"
+
+[[stages]]
+kind = "teaching"
+runs = 2
+episodes = {episodes}
+
+[[stages]]
+kind = "evaluation"
+episodes = {evaluations}
+
+[participants]
+simulated = {participants}
+
+[record]
+{record}
+"""
+
+
 def committed(study):
     """Episodes committed so far; 0 before the study file is ready. Opened read-only, so that
     polling never creates the file before the simulation does."""

@@ -138,7 +138,8 @@ episodes = 5
         parse(teaching_first)
 
 
-MORE_DEMOS = with_condition('id = "demos"\nlabel = "More demonstrations"\nlearner = "imitation"\nepisodes = 6')
+MORE_DEMOS = (with_condition('id = "demos"\nlabel = "More demonstrations"\nlearner = "imitation"\nepisodes = 6')
+              + "\n[record]\nsnapshot_every = 1\n")  # the fit after every episode is read below
 
 
 def test_more_demonstrations_fit_every_demonstration_so_far_after_each_episode(tmp_path):

@@ -1,38 +1,14 @@
 """Evaluation stages: each teaching run's final policy, frozen and unadvised, from every scenario."""
 
 import numpy as np
+from records import evaluated
 
 from study.protocol import ProtocolFile
 from study.running import simulate
 from study.store import Store, unpack
 
-PROTOCOL = """
-[study]
-name = "eval"
-title = "evaluation"
-seed = 9
-
-[task]
-name = "dribbling-3d"
-max_steps = 120
-
-[[conditions]]
-id = "coach-3d"
-label = "COACH 3-D"
-learner = "coach"
-
-[[stages]]
-kind = "teaching"
-runs = 2
-episodes = 3
-
-[[stages]]
-kind = "evaluation"
-episodes = 6
-
-[participants]
-simulated = 1
-"""
+#: Every evaluated episode's policy is read below: every snapshot is kept.
+PROTOCOL = evaluated(3, "snapshot_every = 1", evaluations=6, participants=1)
 
 
 def test_evaluation_freezes_the_final_policy_and_records_the_measures_per_scenario(tmp_path):

@@ -67,6 +67,10 @@ CASES = {
     "a plan too large": (quick("runs = 2", "runs = 1000").replace(b"simulated = 4", b"simulated = 1000"),
                          "the plan has 3,000,000 runs; a study may plan at most 1,000,000"),
     "trace stride 10^9": (quick("trace_stride = 1", "trace_stride = 1000000000"), "record.trace_stride: expected less than or equal to"),
+    "no snapshot kept": (quick("trace_stride = 1", "trace_stride = 1\nsnapshot_every = 0"),
+                         "record.snapshot_every: expected greater than or equal to 1, got 0"),
+    "snapshots every -3 episodes": (quick("trace_stride = 1", "trace_stride = 1\nsnapshot_every = -3"),
+                                    "record.snapshot_every: expected greater than or equal to 1, got -3"),
     "too many claims": (QUICK.encode() + CLAIM * 201, "analysis.claims: List should have at most 200 items"),
     # nesting
     "arrays 5,000 deep": (quick("seed = 2024", "seed = 2024\nx = " + "[" * 5000 + "]" * 5000), "arrays nested too deeply"),

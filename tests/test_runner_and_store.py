@@ -1,6 +1,7 @@
 """The runner and the study file: repeatability, batch independence, crash safety, resume."""
 
 import io
+import json
 import os
 import signal
 import sqlite3
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from records import committed, episode_table
+from records import committed, episode_table, evaluated, every_table
 from tqdm import tqdm
 
 from study.interfaces import EpisodeRecord
@@ -92,16 +93,19 @@ def test_a_diverged_run_stops_with_a_clear_message_and_keeps_its_earlier_episode
     assert [r.episode for r in kept] == [0]
 
 
-def test_every_episode_has_a_trace_and_a_snapshot(tmp_path):
-    episodes, store = run(small(), tmp_path)
+def test_every_episode_has_a_trace_and_every_nth_and_the_last_a_snapshot(tmp_path):
+    text = small(**{"trace_stride = 1": "trace_stride = 1\nsnapshot_every = 4"})  # 6 episodes a run
+    episodes, store = run(text, tmp_path)
     store = Store.open(store.path)
     trace = store.trace(1, 0)
     length = episodes["length"].iloc[0]
     assert trace["obs"].shape == (length, 4) and trace["feedback"].shape == (length, 1)
     assert int((trace["feedback"] != 0).any(axis=1).sum()) == episodes["corrections"].iloc[0]
-    assert store.db.execute("SELECT COUNT(*) FROM snapshots").fetchone()[0] == len(episodes)
+    assert store.db.execute("SELECT COUNT(*) FROM traces").fetchone()[0] == len(episodes)
+    kept = store.db.execute("SELECT run_id, episode FROM snapshots ORDER BY run_id, episode").fetchall()
+    assert kept == [(run, episode) for run in range(1, len(episodes) // 6 + 1) for episode in (3, 5)]
     meta = store.meta()
-    assert meta["study_seed"] == "2024" and len(meta["protocol_sha256"]) == 64 and meta["protocol_text"] == small()
+    assert meta["study_seed"] == "2024" and len(meta["protocol_sha256"]) == 64 and meta["protocol_text"] == text
     store.close()
 
 
@@ -252,22 +256,77 @@ def test_sigkill_then_resume_gives_the_records_of_an_uninterrupted_run(kind, tmp
     assert set(partial) <= set(resumed[0])  # nothing committed before the kill was lost or changed
 
 
-def test_a_batch_regrouped_as_its_runs_finish_gives_the_records_of_one_uninterrupted_batch(tmp_path):
-    protocol = parse(small(participants=3))
+@pytest.mark.parametrize("handed_on", [True, False])
+def test_a_batch_regrouped_as_its_runs_finish_gives_the_records_of_one_uninterrupted_batch(handed_on, tmp_path):
+    """The runs a stopped batch leaves start the next from their last episode's state, handed on
+    in memory; without it they start from their last kept snapshot and simulate again what
+    came after it, which gives the same records."""
+    protocol = parse(small(participants=3, **{"trace_stride = 1": "trace_stride = 1\nsnapshot_every = 3"}))
     coach = [j for j in build_plan(protocol) if j.condition == "coach"]
     jobs = [replace(j, episodes=2 + 2 * i) for i, j in enumerate(coach)]  # 2 to 12 episodes
     whole = []
     build_batch(protocol, jobs, list(range(len(jobs)))).run(whole.extend)
     store = Store.create(tmp_path / "s.sqlite", {})
     ids = store.add_runs(jobs)
-    batches = 0
+    checked, check = [], store.check_recorded
+    store.check_recorded = lambda records: (checked.extend(records), check(records))
+    batches, held = 0, {}
     while todo := [j for j in jobs if store.episodes_done().get(ids[j.spawn_key], 0) < j.episodes]:
-        run_batch(protocol, todo, ids, store.episodes_done(), store, tqdm(disable=True))
+        held = run_batch(protocol, todo, ids, store.episodes_done(), store, tqdm(disable=True),
+                         held=held if handed_on else None)
         batches += 1
     recorded = {(r, e): g for r, e, g in store.db.execute("SELECT run_id, episode, episode_return FROM episodes")}
     store.close()
     assert batches > 1  # it did regroup
     assert recorded == {(ids[jobs[r.run_id].spawn_key], r.episode): r.episode_return for r in whole}
+    assert (len(checked) == 0) == handed_on  # handed on, nothing is simulated twice
+
+
+def snapshots(path):
+    """A study file's snapshots, decoded, by run and episode."""
+    store = Store.open(path)
+    try:
+        return {(r, e): (unpack(s), json.loads(g)) for r, e, s, g in store.db.execute("SELECT * FROM snapshots")}
+    finally:
+        store.close()
+
+
+@pytest.mark.parametrize("kind", ["regrouped batches", "evaluation runs"])
+def test_keeping_every_tenth_snapshot_changes_no_record_and_keeps_the_same_snapshots(kind, tmp_path):
+    if kind == "regrouped batches":  # 23 episodes a run
+        every, tenth = small(episodes=23, participants=1, **{"trace_stride = 1": "trace_stride = 1\nsnapshot_every = 1"}), \
+            small(episodes=23, participants=1)
+    else:  # 12 episodes a teaching run, 7 an evaluation run
+        every, tenth = evaluated(12, "snapshot_every = 1"), evaluated(12)
+    assert parse(tenth).record.snapshot_every == 10  # the default
+    paths = [simulate(ProtocolFile(text, "p.toml"), tmp_path / out, progress=False)
+             for text, out in ((every, "every"), (tenth, "tenth"))]
+    tables = [every_table(path) for path in paths]
+    for table in ("runs", "episodes", "traces", "events", "metrics"):
+        assert tables[0][table] == tables[1][table], table
+    assert len(tables[0]["episodes"]) > 0 and (kind == "regrouped batches" or len(tables[0]["metrics"]) > 0)
+    planned = {row[0]: row[7] for row in tables[0]["runs"]}  # run id: episodes planned
+    all_of_them, kept = snapshots(paths[0]), snapshots(paths[1])
+    assert set(all_of_them) == {(r, e) for r, n in planned.items() for e in range(n)}
+    assert set(kept) == {(r, e) for r, n in planned.items() for e in range(n) if (e + 1) % 10 == 0 or e == n - 1}
+    for key, (state, generator) in kept.items():
+        assert generator == all_of_them[key][1]
+        assert state.keys() == all_of_them[key][0].keys()
+        assert all(np.array_equal(v, all_of_them[key][0][k]) and v.dtype == all_of_them[key][0][k].dtype
+                   for k, v in state.items())
+
+
+def old_codec(path):
+    """Rewrite every trace and snapshot of a study file as ``np.savez_compressed`` wrote them,
+    the study files' codec before."""
+    db = sqlite3.connect(path)
+    for table, column in (("traces", "data"), ("snapshots", "state")):
+        for rowid, blob in db.execute(f"SELECT rowid, {column} FROM {table}").fetchall():
+            buffer = io.BytesIO()
+            np.savez_compressed(buffer, **unpack(blob))
+            db.execute(f"UPDATE {table} SET {column} = ? WHERE rowid = ?", (buffer.getvalue(), rowid))
+    db.commit()
+    db.close()
 
 
 def test_blobs_of_the_old_codec_still_unpack():
@@ -283,6 +342,52 @@ def test_blobs_of_the_old_codec_still_unpack():
                        for k, v in given.items())
     with pytest.raises(StoreError, match="unknown format"):
         unpack(b"not an array")
+
+
+def test_a_study_file_of_the_old_codec_is_read_and_resumed(tmp_path):
+    """A file made before: every snapshot kept, every blob an npz; killed after its runs' fourth
+    episode. It is read, and resumed to the records of a study made now."""
+    text = small(episodes=6, participants=1, **{"trace_stride = 1": "trace_stride = 1\nsnapshot_every = 1"})
+    whole = simulate(ProtocolFile(text, "p.toml"), tmp_path / "whole", progress=False)
+    old = simulate(ProtocolFile(text, "p.toml"), tmp_path / "old", progress=False)
+    old_codec(old)
+    db = sqlite3.connect(old)
+    for table in ("episodes", "traces", "snapshots"):
+        db.execute(f"DELETE FROM {table} WHERE episode >= 4")
+    db.commit()
+    db.close()
+    store = Store.open(old)
+    assert store.trace(1, 0)["obs"].shape[1] == 4 and "learner.w" in store.last_snapshot(1)[0]
+    store.close()
+    simulate(ProtocolFile(text, "p.toml"), tmp_path / "old", resume=True, progress=False)
+    resumed, made_now = every_table(old), every_table(whole)
+    for table in ("runs", "episodes", "events", "metrics"):
+        assert resumed[table] == made_now[table], table
+    assert snapshots(old).keys() == snapshots(whole).keys()
+    for (r, e), (state, generator) in snapshots(old).items():
+        assert generator == snapshots(whole)[(r, e)][1]
+        assert all(np.array_equal(v, snapshots(whole)[(r, e)][0][k]) for k, v in state.items())
+    store, now = Store.open(old), Store.open(whole)
+    for r, e, *_ in resumed["traces"]:
+        assert all(np.array_equal(v, now.trace(r, e)[k]) for k, v in store.trace(r, e).items())
+    store.close()
+    now.close()
+
+
+def test_an_episode_that_resumes_otherwise_than_recorded_is_refused_and_nothing_is_written(tmp_path):
+    text = small(episodes=6, participants=1, **{"trace_stride = 1": "trace_stride = 1\nsnapshot_every = 3"})
+    path = simulate(ProtocolFile(text, "p.toml"), tmp_path, progress=False)  # snapshots at episodes 3 and 6
+    db = sqlite3.connect(path)
+    for table in ("episodes", "traces", "snapshots"):  # run 1 killed in its sixth episode
+        db.execute(f"DELETE FROM {table} WHERE run_id = 1 AND episode = 5")
+    db.execute("UPDATE episodes SET episode_return = episode_return + 1 WHERE run_id = 1 AND episode = 4")
+    db.commit()
+    db.close()
+    before = every_table(path)
+    with pytest.raises(StoreError, match=r"run 1, episode 5, simulated again from the run's last snapshot, "
+                                         r"differs from its record \(its return"):
+        simulate(ProtocolFile(text, "p.toml"), tmp_path, resume=True, progress=False)
+    assert every_table(path) == before
 
 
 def test_each_simulation_logs_its_wall_time_and_episodes_and_files_without_the_log_still_read(tmp_path):

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from records import committed, evaluated, every_table
 
 from study.cli import main
-from study.protocol import ProtocolFile
+from study.protocol import ProtocolFile, load
 from study.running import simulate
 from study.store import Store, StoreError, set_aside
 
@@ -158,6 +159,53 @@ def test_sigkill_in_the_first_second_then_resume_gives_the_uninterrupted_records
         process.wait()
         assert main(["simulate", str(protocol), "--out", str(out), "--resume", "--no-progress"]) == 0, attempt
         assert tables(out / "example-quick.sqlite") == whole, attempt
+
+
+#: Studies that keep every third snapshot: Cart-Pole runs whose batches regroup as runs finish,
+#: and dribbling runs evaluated from their teaching runs' final snapshots.
+EVERY_THIRD = {
+    "regrouped batches": (small(episodes=10, max_steps=300, participants=2)
+                          .replace("trace_stride = 1", "trace_stride = 1\nsnapshot_every = 3"), "example-quick"),
+    "evaluation runs": (evaluated(8, "snapshot_every = 3"), "evaluated"),
+}
+
+
+def to_simulate_again(path):
+    """The runs with episodes recorded after their last kept snapshot."""
+    db = sqlite3.connect(f"{path.as_uri()}?mode=ro", uri=True)
+    try:
+        return db.execute("SELECT COUNT(*) FROM (SELECT run_id, MAX(episode) AS last FROM episodes GROUP BY run_id)"
+                          " LEFT JOIN (SELECT run_id, MAX(episode) AS kept FROM snapshots GROUP BY run_id)"
+                          " USING (run_id) WHERE kept IS NULL OR kept < last").fetchone()[0]
+    finally:
+        db.close()
+
+
+@pytest.mark.parametrize("kind", EVERY_THIRD)
+def test_a_study_keeping_every_third_snapshot_killed_at_random_points_resumes_to_identical_tables(kind, tmp_path):
+    text, name = EVERY_THIRD[kind]
+    protocol = tmp_path / "p.toml"
+    protocol.write_text(text)
+    whole = every_table(simulate(load(protocol), tmp_path / "whole", progress=False))
+    planned = len(whole["episodes"])
+    command = ["simulate", str(protocol), "--out", str(tmp_path / "killed"), "--resume", "--no-progress"]
+    study = tmp_path / "killed" / f"{name}.sqlite"
+    rng = np.random.default_rng(14)
+    landed, again = 0, 0
+    for quarter in range(4):  # each kill at a random episode of another quarter of the study
+        target = int(rng.integers(max(1, quarter * planned // 4), (quarter + 1) * planned // 4))
+        process = subprocess.Popen([sys.executable, "-m", "study.cli", *command], env=ENV,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 120
+        while committed(study) < target and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        landed += committed(study) < planned
+        again += to_simulate_again(study)
+    assert landed and again, "a kill must leave episodes recorded after a run's last kept snapshot"
+    assert main(command) == 0
+    assert every_table(study) == whole
 
 
 # --- read-only folders and full disks, on a tmpfs of our own --------------------------------------

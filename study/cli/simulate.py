@@ -21,7 +21,9 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
         Run every run of a protocol with simulated participants and record it in one study file,
         OUT/<study name>.sqlite. Each episode is committed as it ends: if the run is interrupted
         (Ctrl-C, a crash, a full disk), --resume continues from the last recorded episode and gives
-        the same records as an uninterrupted run.
+        the same records as an uninterrupted run. A run's state is kept every [record]
+        snapshot_every-th episode, so a resume first simulates again, and checks, the episodes
+        recorded after the last kept one.
 
         examples:
           study simulate protocols/ch3-ablation-cartpole.toml

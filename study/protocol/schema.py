@@ -252,9 +252,23 @@ class Participants(Strict):
     """How their demonstrations differ from the task's reference, in a demonstration stage."""
 
 
+#: The default of ``[record] snapshot_every``. Continuous SARSA's 77,175 weights take about 0.4 MB
+#: a snapshot; kept at every episode they made the bicycle's study file 6.2 GB, kept at every 10th
+#: it is about 0.58 GB (README, "The study file"). In exchange a resume after a kill simulates
+#: again at most 9 episodes of each unfinished run; a regrouped batch simulates nothing again
+#: (:func:`study.running.simulate.run_batch`).
+SNAPSHOT_EVERY = 10
+
+
 class Record(Strict):
     trace_stride: Annotated[Count, Ge(0), Le(MAX_STEPS)] = 1
     """Keep every n-th step in the step traces; 0 keeps none."""
+    snapshot_every: Annotated[Count, Ge(1), Le(MAX_EPISODES)] = SNAPSHOT_EVERY
+    """Keep the state of a simulated run (its learner's, its participant's and its generator's)
+    at every n-th episode and at its last, where final policies are read; a resume continues
+    each run from its last kept state and re-simulates the episodes after it, checking each
+    against its record. Live sessions keep every episode's: a person's episodes cannot be
+    re-simulated."""
 
 
 class Claim(Strict):

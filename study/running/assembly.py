@@ -86,7 +86,7 @@ def own_models(condition: ConditionBase, role: str, jobs: list[Job], people: Map
 
 def build_batch(protocol: Protocol, jobs: list[Job], run_ids: list[int], source: FeedbackSource | None = None,
                 oracle: Callable[[np.ndarray], np.ndarray] | None = None,
-                people: Mapping[tuple[int, str, str], object] | None = None) -> Batch:
+                people: Mapping[tuple[int, str, str], object] | None = None, snapshot_every: int = 1) -> Batch:
     """The step loop of runs of one condition and stage.
 
     Parameters
@@ -107,6 +107,10 @@ def build_batch(protocol: Protocol, jobs: list[Job], run_ids: list[int], source:
     people : mapping, optional
         The simulated participants' own models, by (participant index, condition id, role), for
         a condition whose teacher or operator names a population or a profile.
+    snapshot_every : int
+        Keep the runs' state at every n-th episode and at their last: the protocol's
+        ``[record] snapshot_every`` for simulated runs, which a resume re-simulates; 1, every
+        episode's, for a live participant's.
     """
     condition = protocol.conditions[jobs[0].condition_index]
     task = protocol.task.make()
@@ -115,7 +119,7 @@ def build_batch(protocol: Protocol, jobs: list[Job], run_ids: list[int], source:
         source = source or simulated_participants("demonstration", shown, len(jobs),
                                                   demonstrator=protocol.participants.demonstrator)
         return Batch(shown, None, source, "demonstration", [j.generator() for j in jobs],
-                     np.array([j.episodes for j in jobs]), run_ids, trace_stride=1)
+                     np.array([j.episodes for j in jobs]), run_ids, trace_stride=1, snapshot_every=snapshot_every)
     evaluating = jobs[0].evaluates is not None  # frozen policies, no participant
     learner = build_learner(protocol, condition, task, len(jobs), person=source is not None)
     if evaluating:
@@ -124,4 +128,4 @@ def build_batch(protocol: Protocol, jobs: list[Job], run_ids: list[int], source:
         source = build_participants(protocol, condition, task, jobs, oracle, people)
     return Batch(task, learner, source, None if evaluating else condition.kind.signal, [j.generator() for j in jobs],
                  np.array([j.episodes for j in jobs]), run_ids, protocol.record.trace_stride, evaluating,
-                 condition.advised_episodes)
+                 condition.advised_episodes, snapshot_every)

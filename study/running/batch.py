@@ -64,12 +64,15 @@ class Batch:
         each episode's states kept for the task's measures.
     advised_episodes : int, optional
         The participant's signal counts in each run's first this many episodes only.
+    snapshot_every : int
+        The study file keeps a run's state at every n-th episode and at its last
+        (:attr:`~study.interfaces.EpisodeRecord.keep_snapshot`); every record carries it.
     """
 
     def __init__(self, task: Task, learner: Learner | None, source: FeedbackSource | None,
                  signal_kind: SignalKind | None, generators: list[np.random.Generator], planned: np.ndarray,
                  run_ids: list[int], trace_stride: int = 1, evaluating: bool = False,
-                 advised_episodes: int | None = None):
+                 advised_episodes: int | None = None, snapshot_every: int = 1):
         n = len(run_ids)
         self.task = task
         self.world = world(task, n)
@@ -78,6 +81,7 @@ class Batch:
         self.signal_kind = signal_kind
         self.evaluating = evaluating
         self.advised_episodes = advised_episodes
+        self.snapshot_every = snapshot_every
         self.rollouts = RolloutSchedule(learner, n, evaluating) if is_episodic(learner) else None
         self.learns = learns_per_step(learner) and not evaluating
         self.run_ids = run_ids
@@ -214,9 +218,11 @@ class Batch:
         state = {f"{name}.{k}": v for name, part in self.parts().items() for k, v in part.snapshot(run).items()}
         trace = {k: v[run, :length:self.stride] for k, v in self.trace.items()} if self.stride else None
         metrics = self.task.episode_metrics(self.states[run, : length + 1]) if self.evaluating else {}
-        return EpisodeRecord(self.run_ids[run], int(self.episode[run]), episode_return, length,
-                             int(self.feedback_steps[run]), bool(self.terminal[run]), trace, self.stride, state,
-                             self.generators[run].bit_generator.state, metrics=metrics)
+        episode = int(self.episode[run])
+        kept = (episode + 1) % self.snapshot_every == 0 or episode + 1 >= self.planned[run]
+        return EpisodeRecord(self.run_ids[run], episode, episode_return, length, int(self.feedback_steps[run]),
+                             bool(self.terminal[run]), trace, self.stride, state,
+                             self.generators[run].bit_generator.state, metrics=metrics, keep_snapshot=kept)
 
     def close(self) -> None:
         """Release the world (an engine's connection)."""

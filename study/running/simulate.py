@@ -1,7 +1,10 @@
 """Simulate a protocol with simulated participants into a study file, and resume it.
 
 Runs of one condition and stage step as one :class:`~study.running.batch.Batch`; each finished
-episode is committed as it ends, so an interrupted study resumes exactly.
+episode is committed as it ends, so an interrupted study resumes exactly. A run's state is kept
+at every ``[record] snapshot_every``-th episode and at its last: a resume continues each run from
+its last kept state and simulates again the episodes recorded after it, writing nothing for them
+but checking that each comes out as recorded.
 """
 
 from __future__ import annotations
@@ -96,9 +99,10 @@ def simulate(protocol_file: ProtocolFile, out_dir: str | Path, participants: int
                 group = list(group)
                 todo = [j for j in group if done.get(ids[j.spawn_key], 0) < j.episodes]
                 oracle = followed_policy(protocol, group[0], jobs, ids, store) if todo else None  # once per group
+                held: dict = {}
                 while todo:
                     bar.set_postfix_str(f"{todo[0].condition} · {todo[0].stage} · {len(todo)} runs")
-                    run_batch(protocol, todo, ids, done, store, bar, oracle, people)
+                    held = run_batch(protocol, todo, ids, done, store, bar, oracle, people, held)
                     done = store.episodes_done()
                     todo = [j for j in group if done.get(ids[j.spawn_key], 0) < j.episodes]
     finally:
@@ -118,7 +122,9 @@ def log_time(store: Store, started: str, seconds: float, before: int) -> None:
 
 
 #: A batch stops once fewer than this share of its runs still have episodes to go; the rest
-#: resume, exactly, as a smaller batch, so finished runs are not stepped for a slow one.
+#: resume, exactly, as a smaller batch, so finished runs are not stepped for a slow one. They
+#: resume from their state at their last episode, which the stopped batch hands on in memory
+#: (the study file may not keep it), so regrouping simulates nothing again.
 REGROUP_BELOW = 0.5
 
 
@@ -131,32 +137,57 @@ def followed_policy(protocol: Protocol, job: Job, jobs: list[Job], ids: dict, st
 
 
 def run_batch(protocol: Protocol, jobs: list[Job], ids: dict, done: dict, store: Store, bar: tqdm,
-              oracle: LinearPolicy | None = None, people: dict | None = None) -> None:
+              oracle: LinearPolicy | None = None, people: dict | None = None, held: dict | None = None) -> dict:
     """Run the jobs as one batch until they finish, or until fewer than :data:`REGROUP_BELOW`
     of them have episodes to go (their episodes in progress are dropped, and resumed later);
     their simulated teacher follows ``oracle`` when given, and the participants drawn from a
-    population have their ``people`` models (:func:`~study.running.people.draw_people`)."""
-    batch = build_batch(protocol, jobs, [ids[j.spawn_key] for j in jobs], oracle=oracle, people=people)
-    resume_recorded(batch, jobs, store, ids, done)
+    population have their ``people`` models (:func:`~study.running.people.draw_people`).
+
+    Episodes recorded before (``done``, by run id) that the runs simulate again, after their
+    last kept snapshot, are checked against their records and not written. Returns, by run id,
+    the last episode simulated here of each run that did not keep its snapshot, with its state
+    and generator: the next batch, of the unfinished runs, starts from them (``held``)."""
+    batch = build_batch(protocol, jobs, [ids[j.spawn_key] for j in jobs], oracle=oracle, people=people,
+                        snapshot_every=protocol.record.snapshot_every)
+    resume_recorded(batch, jobs, store, ids, done, held)
+    last: dict[int, tuple[int, dict, dict]] = {}
 
     def commit(records: list[EpisodeRecord]) -> None:
-        store.commit(records)
-        bar.update(len(records))
+        new = [r for r in records if r.episode >= done.get(r.run_id, 0)]
+        store.check_recorded([r for r in records if r.episode < done.get(r.run_id, 0)])
+        store.commit(new)
+        bar.update(len(new))
+        for r in records:
+            last[r.run_id] = (r.episode, r.state, r.generator)
+            if r.keep_snapshot:  # the study file has it
+                del last[r.run_id]
 
     try:
         batch.run(commit, keep_going=lambda active: active.mean() >= REGROUP_BELOW)
     finally:
         batch.close()
+    return last
 
 
-def resume_recorded(batch: Batch, jobs: list[Job], store: Store, ids: dict, done: dict) -> None:
-    """Continue each run of a batch where its records end: after its last committed episode, or,
-    for an evaluation run with none yet, from the final policy of the teaching run it evaluates,
-    or, for a learning run with none yet after a demonstration stage, from the demonstrations."""
+def resume_recorded(batch: Batch, jobs: list[Job], store: Store, ids: dict, done: dict,
+                    held: dict | None = None) -> None:
+    """Continue each run of a batch after its ``done[run id]`` recorded episodes, from its state
+    at the last of them that this process simulated (``held``: episode, state and generator by
+    run id, as :func:`run_batch` returns them), or else at its last kept snapshot in the study
+    file; the episodes recorded after that one are simulated again. A run with neither starts as
+    new: an evaluation run from the final policy of the teaching run it evaluates, a learning run
+    after a demonstration stage from the demonstrations."""
     recorded = store.episodes_done() if any(j.demonstrated is not None for j in jobs) else {}
     for run, job in enumerate(jobs):
-        if done.get(ids[job.spawn_key], 0):
-            batch.resume(run, done[ids[job.spawn_key]], *store.last_snapshot(ids[job.spawn_key]))
+        run_id = ids[job.spawn_key]
+        latest = None
+        if done.get(run_id, 0):
+            latest = (held or {}).get(run_id)
+            if latest is None or latest[0] != done[run_id] - 1:
+                latest = store.latest_snapshot(run_id)
+        if latest is not None:
+            episode, state, generator = latest
+            batch.resume(run, episode + 1, state, generator)
         elif job.evaluates is not None:
             taught, _ = store.last_snapshot(ids[job.evaluated_key])
             batch.resume(run, 0, {k: v for k, v in taught.items() if k.startswith("learner.")},
