@@ -457,8 +457,8 @@ CHAPTER_3_EXPERIMENTS = [
     ("3.8", "ch3-fig3-8-dribbling-3d"), ("3.11", "ch3-fig3-11-bicycle"),
     ("3.12, 3.13", "ch3-ablation-cartpole"),
 ]
-#: Issue 13's split: human-like teachers calibrated on 3.5a, predicting 3.4a, 3.5b, 3.5c and 3.11.
-HUMAN_LIKE = Companion("human-like teachers (calibrated on 3.5a only)", {
+#: The human-like teachers and operators, calibrated on 3.5a, predicting 3.4a, 3.5b, 3.5c and 3.11.
+HUMAN_LIKE = Companion("human-like teachers and operators (calibrated on 3.5a only)", {
     name: f"ch3-human-like-fig{figure.replace('.', '-')}" for figure, name in CHAPTER_3_EXPERIMENTS
     if figure in ("3.4a", "3.5a", "3.5b", "3.5c", "3.11")}, calibrated_on="ch3-fig3-5a-cartpole-keyboard")
 CHAPTER_3 = Chapter(3, "COACH against TAMER, ACTAMER, SARSA(λ) and teleoperation", CHAPTER_3_EXPERIMENTS, table_3_1,

@@ -1,5 +1,5 @@
 """A figure's claims judged a second time, on a companion study: the same protocol's participant
-conditions rerun with other simulated participants (the human-like teachers of issue 13), as a
+conditions rerun with other simulated participants (the human-like teachers and operators), as a
 column beside the figure's own simulated teachers and the thesis.
 
 The companion reruns only the conditions in which participants take part; its autonomous
@@ -7,6 +7,10 @@ conditions (SARSA(λ), policy search) would be the same learners with the same s
 that compares with one reads that condition's runs from the figure's own study. Each judged
 number also gets its prediction error, ours minus the thesis's, and the column says whether the
 companion was calibrated on this figure (its numbers are then a fit, not a prediction).
+
+A claim about people (their own teaching or operating, ``about = "people"``) is judged there too,
+unlike on the figure's own simulated participants: the companion's participants are stand-ins
+for people, built and calibrated so that such claims can be predicted.
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ def companion_claims(figure: Study, companion: Study, calibration: bool) -> list
     measured = merged(figure, companion)
     rows = []
     for claim in figure.protocol.analysis.claims:
-        row = evaluate(claim, measured)
+        row = evaluate(claim.model_copy(update={"about": "agents"}), measured) | {"about": claim.about}
         thesis = claim.thesis_value
         row["error"] = row["ours"] - thesis if thesis is not None and not math.isnan(row["ours"]) else math.nan
         row["calibration"] = calibration

@@ -4,6 +4,7 @@ page; and the README's results tables, made from the same records. Chapter 4's p
 made-up records (:mod:`records`), cheap and worked out by hand."""
 
 import re
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -300,7 +301,10 @@ def test_the_human_like_column_judges_the_figures_claims_on_its_companion_with_t
         return 30.0 if job.condition == "sarsa" else 10.0 * e
 
     fig = write_study("ch3-fig3-5a-cartpole-keyboard", tmp_path / "fig", figure, scale="full")
-    human = write_study("ch3-human-like-fig3-5a", tmp_path / "human", lambda j, e: 20.0 * e, scale="full")
+    # The companion's operators balance 100 steps an episode, so its COACH (20·e) passes them at
+    # episode 6 (e = 5): a claim about people, judged on the companion's stand-ins for them.
+    human = write_study("ch3-human-like-fig3-5a", tmp_path / "human",
+                        lambda j, e: 100.0 if j.condition == "teleoperation" else 20.0 * e, scale="full")
     page = build_chapter(CHAPTER_3, [fig, human], tmp_path / "out")
     [section] = [s for s in page.sections if s["name"] == "ch3-fig3-5a-cartpole-keyboard"]
     judged = {c["text"]: h for c, h in section["companion"]}
@@ -308,12 +312,31 @@ def test_the_human_like_column_judges_the_figures_claims_on_its_companion_with_t
     assert ratio["ours"] == pytest.approx(2980 / 30) and ratio["error"] == pytest.approx(2980 / 30 - 4)
     assert ratio["calibration"]  # 3.5a is the calibration's figure
     teleoperation = judged["Teleoperation had the best performance until episode 8, when COACH passed it (3.3.2)"]
-    assert np.isnan(teleoperation["ours"])  # not rerun, and not borrowed: it has participants
+    assert teleoperation["ours"] == 6 and teleoperation["error"] == -2 and teleoperation["about"] == "people"
+    assert teleoperation["verdict"] != "needs live participants"
+    # The figure's own simulated participants do not judge it.
+    assert [c["verdict"] for c, _ in section["companion"] if c["text"] == teleoperation["text"]] == \
+        ["needs live participants"]
     html = page.page.read_text()
-    assert "human-like teachers (calibrated on 3.5a only)" in html and "a fit, not a" in html
+    assert "human-like teachers and operators (calibrated on 3.5a only)" in html and "a fit, not a" in html
     assert (tmp_path / "out" / "ch3-human-like-fig3-5a" / "report.html").exists()
     # The companion adds no rows of its own to Table 3.1.
     assert html.count("ch3-human-like-fig3-5a") == html.count("ch3-human-like-fig3-5a/")
     markdown = results_markdown([page])
     assert "| 3.5a (calibration) | COACH achieved a performance four times higher than that of SARSA" in markdown
     assert "| 95.3 |" in markdown
+
+
+def test_each_human_like_companion_reruns_its_figures_participant_conditions_unchanged_with_both_populations():
+    from reports.chapter import HUMAN_LIKE
+
+    for figure_name, companion_name in HUMAN_LIKE.studies.items():
+        figure, companion = (load(Path("protocols") / f"{n}.toml") for n in (figure_name, companion_name))
+        written = {n: tomllib.loads(f.text)["conditions"] for n, f in ((figure_name, figure), (companion_name, companion))}
+        with_people = [c for c, parsed in zip(written[figure_name], figure.protocol.conditions) if not parsed.autonomous]
+        assert written[companion_name] == with_people, companion_name
+        figure, companion = figure.protocol, companion.protocol
+        assert companion.study.seed == figure.study.seed and companion.stages == figure.stages
+        assert companion.participants.simulated == figure.participants.simulated
+        assert companion.participants.teacher.population == "profiles/human-like/population.toml"
+        assert companion.participants.operator.population == "profiles/human-like/operators.toml"

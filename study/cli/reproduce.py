@@ -32,7 +32,7 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
         participants, and build one page per chapter (every figure, the parameter tables, Table
         4.2 for chapter 4, Tables 5.1 and 5.2 for chapter 5, the thesis's claims beside our
         numbers, and on chapter 3's page a second column of the same claims judged with
-        human-like teachers calibrated on Figure 3.5a only), each study's own report, and
+        human-like teachers and operators calibrated on Figure 3.5a only), each study's own report, and
         index.html, the whole thesis with one claims summary. Studies already in OUT are resumed,
         never overwritten, so the same command continues an interrupted job and rebuilds the
         pages of a finished one. Measured on two cores: every chapter at --scale quick about
