@@ -8,7 +8,8 @@ from loop import run_loop
 from study.approximators import Boxes, boxes, task_features
 from study.interfaces import Step
 from study.learners.discrete import tie_order
-from study.learners.sarsa import Sarsa, SarsaParams, mark_traces
+from study.learners.kernels import action_values, traces_and_weights
+from study.learners.sarsa import Sarsa, SarsaParams
 from tasks import make_task
 
 ACTIONS = np.array([[-1.0], [0.0], [1.0]])
@@ -102,12 +103,41 @@ def test_two_sarsa_steps_by_hand():
 
 def test_replacing_and_accumulating_traces_by_hand():
     f = np.array([[0.5, 0.5]])
-    for kind, expected in (("accumulating", 0.72 * 0.5 + 0.5), ("replacing", max(0.72 * 0.5, 0.5))):
-        z = np.zeros((1, 3, 2))
-        mark_traces(z, np.array([2]), f, kind)
-        z *= 0.72
-        mark_traces(z, np.array([2]), f, kind)
+    for replacing, expected in ((False, 0.72 * 0.5 + 0.5), (True, max(0.72 * 0.5, 0.5))):
+        w, z, visited = np.zeros((1, 3, 2)), np.zeros((1, 3, 2)), np.zeros((1, 3), dtype=bool)
+        traces_and_weights(w, z, visited, np.array([2]), f, 0.72, replacing, np.array([0.0]))  # z_2 = f
+        traces_and_weights(w, z, visited, np.array([2]), f, 0.72, replacing, np.array([2.0]))
         np.testing.assert_allclose(z[0], [[0, 0], [0, 0], [expected, expected]])
+        np.testing.assert_allclose(w[0], [[0, 0], [0, 0], [2 * expected, 2 * expected]])  # w += 2·z
+        assert visited.tolist() == [[False, False, True]]
+
+
+def sarsa_update_in_numpy(w, z, current, f, decay, replacing, step):
+    """SARSA(λ)'s update over every row, as numpy would write it: the kernel's reference."""
+    z *= decay
+    runs = np.arange(len(z))
+    z[runs, current] = np.maximum(z[runs, current], f) if replacing else z[runs, current] + f
+    w += step[:, None, None] * z
+
+
+@pytest.mark.parametrize("features", [3, 8, 129, 256, 625, 8575])
+def test_the_compiled_values_and_updates_equal_numpys_to_the_bit(features):
+    rng = np.random.default_rng(features)
+    runs, actions = 7, 5
+    w = rng.normal(0, 50, (runs, actions, features))
+    f = rng.dirichlet(np.ones(features), runs)
+    assert np.array_equal(action_values(w, f), (w * f[:, None, :]).sum(axis=-1))
+    for replacing in (True, False):
+        ours, reference = w.copy(), w.copy()
+        z, z_reference = np.zeros_like(w), np.zeros_like(w)
+        visited = np.zeros((runs, actions), dtype=bool)
+        for _ in range(6):  # an episode's first steps: rows join the visited set one by one
+            current, step = rng.integers(actions, size=runs), rng.normal(0, 0.1, runs)
+            f = rng.dirichlet(np.ones(features), runs)
+            traces_and_weights(ours, z, visited, current, f, 0.95 * 0.9, replacing, step)
+            sarsa_update_in_numpy(reference, z_reference, current, f, 0.95 * 0.9, replacing, step)
+        assert np.array_equal(ours, reference) and np.array_equal(z, z_reference)
+        assert not visited.all()  # the test covers rows left alone
 
 
 def test_no_bootstrap_beyond_a_terminal_state():

@@ -19,11 +19,6 @@ def tie_order(actions: np.ndarray) -> np.ndarray:
     return np.argsort(np.linalg.norm(actions, axis=1), kind="stable")
 
 
-def action_values(w: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Q(s, a) = w_aᵀf for every action; w (B, A, F), f (B, F) -> (B, A)."""
-    return (w * f[:, None, :]).sum(axis=-1)
-
-
 def greedy(q: np.ndarray, order: np.ndarray) -> np.ndarray:
     """argmax_a q, ties broken by ``order`` (see :func:`tie_order`); q (B, A) -> (B,) indices."""
     return order[np.argmax(q[:, order], axis=1)]

@@ -51,7 +51,8 @@ from annotated_types import Ge, Gt, Le
 from pydantic.dataclasses import dataclass
 
 from study.interfaces import PARAMETERS, Number, Step
-from study.learners.discrete import action_values, epsilon_greedy, tie_order
+from study.learners.discrete import epsilon_greedy, tie_order
+from study.learners.kernels import action_values, traces_and_weights
 
 Unit = Annotated[Number, Ge(0), Le(1)]
 
@@ -76,12 +77,6 @@ class SarsaParams:
     boxes) make it exact. Ties still give a = 0, so the policy starts at 0 (3.3) either way; a
     value above the returns to come is Sutton & Barto's optimistic start (2.6), which makes the
     untried actions worth trying when every step is rewarded."""
-
-
-def mark_traces(z: np.ndarray, action: np.ndarray, f: np.ndarray, kind: str) -> None:
-    """Add a visit of (s, a) to the traces z (B, A, F) in place: z_a ← z_a + f or max(z_a, f)."""
-    runs = np.arange(len(z))
-    z[runs, action] = z[runs, action] + f if kind == "accumulating" else np.maximum(z[runs, action], f)
 
 
 def td_error(reward: np.ndarray, q_sa: np.ndarray, q_next: np.ndarray, gamma: float,
@@ -120,6 +115,7 @@ class Sarsa:
         shape = (n_runs, len(self.actions), features.n_features)
         self.w = np.full(shape, params.initial_value)  # Q equal everywhere: the greedy policy starts at a = 0
         self.z = np.zeros(shape)
+        self.visited = np.zeros(shape[:2], dtype=bool)  # (run, action) rows with a trace this episode
         self.f = np.zeros((n_runs, features.n_features))  # features of the state acted in
         self.current = np.zeros(n_runs, dtype=int)  # index of the action being executed
         self.pending = np.full(n_runs, -1)  # a' chosen by learn; -1 where an episode starts
@@ -153,9 +149,8 @@ class Sarsa:
         q_next_all = action_values(self.w, f_next)
         chosen = self._choose(q_next_all, np.ones(len(runs), dtype=bool))
         delta = td_error(step.reward, q_sa, q_next_all[runs, chosen], p.gamma, step.terminal)
-        self.z *= p.gamma * p.trace_decay
-        mark_traces(self.z, self.current, self.f, p.traces)
-        self.w += p.alpha * delta[:, None, None] * self.z
+        traces_and_weights(self.w, self.z, self.visited, self.current, self.f, p.gamma * p.trace_decay,
+                           p.traces == "replacing", p.alpha * delta)
         self.pending = np.where(step.ended, -1, chosen)
 
     def start_episode(self, run: int, rng: np.random.Generator) -> None:
@@ -165,6 +160,7 @@ class Sarsa:
         self.random_action[run] = rng.integers(len(self.actions), size=n)
         self.draws[run] = 0
         self.z[run] = 0.0
+        self.visited[run] = False
         self.pending[run] = -1
 
     def snapshot(self, run: int) -> dict[str, np.ndarray]:

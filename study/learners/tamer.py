@@ -45,7 +45,8 @@ from pydantic.dataclasses import dataclass
 
 from study.credit import Delay, History
 from study.interfaces import PARAMETERS, Number, Step
-from study.learners.discrete import action_values, greedy, tie_order
+from study.learners.discrete import greedy, tie_order
+from study.learners.kernels import action_values
 
 
 @dataclass(frozen=True, config=PARAMETERS)
