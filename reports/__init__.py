@@ -1,8 +1,6 @@
 """Reports rebuilt from study files: statistics over long episode tables, figures, HTML pages.
 
-Reports only read the study file; every number on a page is computed from its records.
+Reports only read the study file; every number on a page is computed from its records. The
+package imports none of its modules: ``study simulate`` uses the claims' metrics
+(:mod:`reports.claims`) without loading what the pages are drawn with (:mod:`reports.build`).
 """
-
-from reports.build import build_report
-
-__all__ = ["build_report"]
