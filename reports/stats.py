@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from statsmodels.duration.survfunc import SurvfuncRight
 
 RUN = ["participant", "run"]
 
@@ -113,11 +112,10 @@ def criterion_summary(df: pd.DataFrame, criterion: float, final_window: int, ref
     rows = []
     for name, matrix in matrices.items():
         runs = per_run[per_run[by] == name]
-        survival = SurvfuncRight(runs["episode"].to_numpy(float), (~runs["censored"]).to_numpy(int))
         mean_curve = matrix.mean(axis=0)
         row = {by: name, "final": mean_curve[-final_window:].mean(),
                "episodes": criterion_episodes(mean_curve, criterion, final_window, baseline).item(),
-               "km_median": _km_median(survival), "runs": len(runs), "censored": int(runs["censored"].sum())}
+               "km_median": _km_median(runs), "runs": len(runs), "censored": int(runs["censored"].sum())}
         if reference is not None:
             ratio = boots[name] / boots[reference]
             ratio = ratio[np.isfinite(ratio)]
@@ -129,8 +127,14 @@ def criterion_summary(df: pd.DataFrame, criterion: float, final_window: int, ref
     return pd.DataFrame(rows)
 
 
-def _km_median(survival: SurvfuncRight) -> float:
-    """Kaplan-Meier median episodes to criterion; NaN when half the runs never reach it."""
+def _km_median(runs: pd.DataFrame) -> float:
+    """Kaplan-Meier median episodes to criterion of ``runs`` (:func:`episodes_to_criterion`'s rows);
+    NaN when half the runs never reach it."""
+    # Imported here: statsmodels loads much of scipy, and the claims' metrics, which ``study
+    # simulate`` and ``study validate`` use, need this module but no survival function.
+    from statsmodels.duration.survfunc import SurvfuncRight
+
+    survival = SurvfuncRight(runs["episode"].to_numpy(float), (~runs["censored"]).to_numpy(int))
     below = survival.surv_times[survival.surv_prob <= 0.5]
     return float(below[0]) if len(below) else np.nan
 
