@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv, CartPoleVectorEnv
 
-from study.protocol import load
+from study.protocol.files import load
 from study.protocol.plan import build_plan
 from study.running import build_batch
 from study.running.provenance import git_commit

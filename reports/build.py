@@ -18,9 +18,10 @@ from reports.pages import TEMPLATES, page_provenance, write_page_with_files
 from reports.paired import teleoperation_vs_teaching
 from reports.people import participant_tables, spread
 from study.approximators import OnPhase, RBFGrid, TakagiSugeno, TimeBasis, task_features
-from study.protocol import ConditionBase, Protocol, parse
+from study.protocol.files import parse
 from study.protocol.plan import AUTONOMOUS
 from study.protocol.scale import scaled
+from study.protocol.schema import ConditionBase, Protocol
 from study.running.assembly import condition_features
 from study.running.teacher_policy import LinearPolicy, best_run
 from study.store import Store

@@ -22,7 +22,7 @@ from reports.companion import Companion, companion_claims
 from reports.format import given, number, pvalue, setting, shown
 from reports.pages import TEMPLATES, page_provenance, write_page
 from study.learners.policy_search.linear import initial_spread
-from study.protocol import ConditionBase, Protocol
+from study.protocol.schema import ConditionBase, Protocol
 
 
 @dataclasses.dataclass(frozen=True)

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from reports import stats
-from study.protocol import Claim
+from study.protocol.schema import Claim
 
 #: Relative difference to the thesis's number within which ours agrees.
 TOLERANCE = 0.2
@@ -270,7 +270,7 @@ class ClaimMetric:
     measure : callable
         ``measure(claim, view)`` -> the number (per resample).
     needs : tuple of str
-        The claim's fields it needs; the protocol schema checks them (:func:`study.protocol.parse`).
+        The claim's fields it needs; the protocol schema checks them (:func:`study.protocol.files.parse`).
     describe : callable
         ``describe(claim)`` -> what it measures, in words.
     kind : str

@@ -71,8 +71,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from study.protocol import Protocol, ProtocolError, parse
+from study.protocol.files import ProtocolError, parse
 from study.protocol.plan import AUTONOMOUS
+from study.protocol.schema import Protocol
 from study.roster import ID_PATTERN, Roster
 from study.roster import SIDECAR as ROSTER_SIDECAR
 from study.running.provenance import package_version

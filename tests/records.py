@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from study.interfaces import EpisodeRecord
-from study.protocol import load
+from study.protocol.files import load
 from study.protocol.plan import Job, build_plan
 from study.protocol.scale import scaled
 from study.running import study_path

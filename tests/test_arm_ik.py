@@ -22,7 +22,7 @@ from study.live.replay import replay_study
 from study.live.scripted import ScriptedParticipant, tap
 from study.live.session import SessionOptions, run_session
 from study.participants.teachers import CorrectiveTeacher, TeacherModel
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.running import simulate
 from study.store import Store
 from tasks import make_task

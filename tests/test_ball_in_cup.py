@@ -17,7 +17,7 @@ import pytest
 from records import committed, episode_table
 
 from study.participants.teachers import EffectorTeacher
-from study.protocol import load
+from study.protocol.files import load
 from study.protocol.plan import build_plan
 from study.protocol.scale import scaled
 from study.running.assembly import build_participants

@@ -20,7 +20,7 @@ from records import write_study
 
 from reports.chapter import CHAPTER_3, CHAPTER_4, build_chapter
 from reports.thesis import build_thesis
-from study.protocol import load
+from study.protocol.files import load
 from study.running import simulate
 
 CHROMIUM = shutil.which("chromium")

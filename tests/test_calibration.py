@@ -17,7 +17,7 @@ from study.calibration.sessions import corrective_episodes
 from study.cli import main
 from study.credit import delay_steps
 from study.participants.teachers import CorrectiveTeacher, TeacherModel
-from study.protocol import parse
+from study.protocol.files import parse
 from study.store import Store
 from tasks import control_period
 from tasks.base import internal_model

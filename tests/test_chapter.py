@@ -19,7 +19,7 @@ from reports.format import duration
 from reports.paired import teleoperation_vs_teaching
 from reports.thesis import build_thesis, results_markdown
 from study.cli import main
-from study.protocol import load, parse
+from study.protocol.files import load, parse
 from study.running import simulate
 from study.running.teacher_policy import best_run
 

@@ -18,7 +18,7 @@ from reports.claims import (
     not_judged,
     number_verdict,
 )
-from study.protocol import Claim
+from study.protocol.schema import Claim
 
 # Two runs of "a" (the second half the first) and two of "b", 6 episodes each.
 A = [10, 20, 40, 80, 90, 100]

@@ -9,7 +9,7 @@ import pytest
 
 from study.cli import after_interrupt, build_parser, main
 from study.cli.reproduce import run_reproduce
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.running import simulate
 
 PROTOCOLS = Path(__file__).parents[1] / "protocols"

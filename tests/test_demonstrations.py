@@ -9,8 +9,7 @@ import pytest
 
 from study.approximators import task_features
 from study.approximators.primitives import RIDGE, ridge_regression
-from study.protocol import ProtocolError, parse
-from study.protocol.files import ProtocolFile
+from study.protocol.files import ProtocolError, ProtocolFile, parse
 from study.protocol.plan import build_plan
 from study.running import simulate
 from study.running.assembly import build_batch

@@ -14,7 +14,7 @@ from reports.build import build_report
 from study.live.replay import replay_study
 from study.live.scripted import ScriptedParticipant, tap
 from study.live.session import SessionOptions, run_session
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.running import simulate
 from study.store import Store
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.running import simulate
 from study.store import Store, unpack
 

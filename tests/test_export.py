@@ -16,7 +16,7 @@ from study.export import ExportError, acq_time, export_bids, subject_sessions
 from study.interfaces import EpisodeRecord, EpisodeTiming, InputEvent
 from study.live.scripted import ScriptedParticipant, tap
 from study.live.session import SessionOptions, run_session
-from study.protocol import ProtocolFile, parse
+from study.protocol.files import ProtocolFile, parse
 from study.protocol.plan import AUTONOMOUS
 from study.roster import Roster
 from study.running import simulate

@@ -27,7 +27,7 @@ from study.live.session import (
     run_session,
     session_order,
 )
-from study.protocol import load
+from study.protocol.files import load
 from study.protocol.plan import williams_rows
 from study.roster import Roster, RosterError
 from study.store import Store

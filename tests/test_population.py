@@ -14,7 +14,7 @@ from study.cli import main
 from study.participants.population import read_population, read_profile
 from study.participants.teachers import TeacherModel
 from study.participants.teleoperator import OperatorModel
-from study.protocol import load
+from study.protocol.files import load
 from study.protocol.plan import AUTONOMOUS, Job, participant_generator
 from study.running.people import parameter_rows
 from study.store import Store

@@ -20,7 +20,7 @@ from reports.power import (
     smallest_sufficient,
 )
 from study.cli import after_interrupt, main
-from study.protocol import ProtocolError, load, parse
+from study.protocol.files import ProtocolError, load, parse
 from study.protocol.plan import build_plan
 from study.protocol.scale import POWER, scaled
 from study.store import Store

@@ -6,7 +6,7 @@ import pytest
 
 from reports.chapter import CHAPTERS
 from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol import ProtocolError, load, parse
+from study.protocol.files import ProtocolError, load, parse
 from study.protocol.plan import build_plan, condition_order, williams_rows
 from tasks import TASKS
 

@@ -12,7 +12,7 @@ from PIL import Image
 
 from reports import levels, stats
 from reports.build import build_report
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.protocol.schema import Analysis
 from study.running import simulate
 

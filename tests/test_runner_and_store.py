@@ -15,7 +15,7 @@ from records import committed, episode_table
 from tqdm import tqdm
 
 from study.interfaces import EpisodeRecord
-from study.protocol import ProtocolError, ProtocolFile, parse
+from study.protocol.files import ProtocolError, ProtocolFile, parse
 from study.protocol.plan import build_plan
 from study.running import Batch, DivergedError, build_batch, simulate
 from study.running.assembly import build_learner, build_participants

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from study.protocol import ProtocolFile, load
+from study.protocol.files import ProtocolFile, load
 from study.protocol.plan import build_plan
 from study.protocol.scale import scaled
 from study.running import simulate, study_path

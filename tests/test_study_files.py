@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from study.cli import main
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.running import simulate
 from study.store import Store, StoreError, set_aside
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from study.protocol import ProtocolError, ProtocolFile, parse
+from study.protocol.files import ProtocolError, ProtocolFile, parse
 from study.protocol.plan import build_plan
 from study.running.assembly import condition_features
 from study.running.simulate import simulate

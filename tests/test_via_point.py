@@ -10,8 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study.protocol import parse
-from study.protocol.files import ProtocolFile
+from study.protocol.files import ProtocolFile, parse
 from study.protocol.plan import build_plan
 from study.running import simulate
 from study.running.assembly import build_batch

@@ -70,7 +70,7 @@ def record(folder: Path, episodes: int, max_steps: int, sets: dict[str, dict[str
     """Record one unpaced live session per parameter set in ``folder``; returns the study file."""
     from study.live.scripted import ScriptedParticipant, TeacherScript
     from study.live.session import SessionOptions, run_session
-    from study.protocol import load
+    from study.protocol.files import load
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "roster").mkdir(exist_ok=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from study.live.replay import ReplaySource, play
-from study.protocol import Protocol
+from study.protocol.schema import Protocol
 from study.running import build_batch, resume_recorded
 from study.store import Store, StoreError
 

@@ -23,7 +23,7 @@ from study.cli import (
     validate,
 )
 from study.export import ExportError
-from study.protocol import ProtocolError
+from study.protocol.files import ProtocolError
 from study.roster import RosterError
 from study.running import DivergedError
 from study.store import StoreError

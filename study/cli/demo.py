@@ -7,7 +7,7 @@ import textwrap
 from pathlib import Path
 
 from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol import load, protocol_file
+from study.protocol.files import load, protocol_file
 from study.running import simulate, study_path
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from reports.claims import METRICS as CLAIM_METRICS
 from reports.power import analyse_power, summary_lines, write_power
-from study.protocol import ProtocolError, load
+from study.protocol.files import ProtocolError, load
 from study.protocol.scale import POWER
 from study.running import simulate, study_path
 from study.store import set_aside

@@ -18,7 +18,7 @@ from reports.chapter import CHAPTERS, build_chapter, heading
 from reports.claims import METRICS as CLAIM_METRICS
 from reports.thesis import build_thesis, results_markdown
 from study.filesystem import write_atomically
-from study.protocol import load, protocol_file
+from study.protocol.files import load, protocol_file
 from study.protocol.scale import SCALES
 from study.running import simulate, study_path
 

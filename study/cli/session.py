@@ -8,7 +8,7 @@ import textwrap
 from pathlib import Path
 
 from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol import load
+from study.protocol.files import load
 
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:

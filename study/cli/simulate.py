@@ -7,7 +7,7 @@ import textwrap
 from pathlib import Path
 
 from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol import load
+from study.protocol.files import load
 from study.protocol.limits import MAX_PARTICIPANTS
 from study.protocol.scale import SCALES
 from study.running import simulate, study_path

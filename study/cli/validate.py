@@ -8,7 +8,7 @@ import textwrap
 from pathlib import Path
 
 from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol import ProtocolError, load
+from study.protocol.files import ProtocolError, load
 from study.running.budget import largest_batch
 
 

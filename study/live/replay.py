@@ -27,7 +27,8 @@ from study.interfaces import InputEvent, SignalKind
 from study.live import placing
 from study.live.demonstrations import DrawnDemonstrations, path_of
 from study.live.mapping import InputMap, Mapper
-from study.protocol import Protocol, parse
+from study.protocol.files import parse
+from study.protocol.schema import Protocol
 from study.running import Batch, build_batch, resume_recorded
 from study.store import Store, StoreError
 from tasks.base import can_place

@@ -75,8 +75,9 @@ from study.live.inputs import (
 )
 from study.live.mapping import InputMap, input_map
 from study.live.window import FeedbackDisplay, ParticipantWindow, Status
-from study.protocol import ConditionBase, Protocol, ProtocolFile, load
+from study.protocol.files import ProtocolFile, load
 from study.protocol.plan import Job, condition_order, participant_jobs
+from study.protocol.schema import ConditionBase, Protocol
 from study.roster import Roster
 from study.running import Batch, build_batch, resume_recorded
 from study.running.provenance import protocol_sha256, provenance

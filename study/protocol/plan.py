@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from study.participants.population import ROLES
-from study.protocol import Protocol
+from study.protocol.schema import Protocol
 
 
 @dataclass(frozen=True)

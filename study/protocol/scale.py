@@ -22,8 +22,10 @@ file name (``<name>-quick.sqlite``, ``<name>-power.sqlite``), so they never mix.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from study.protocol import Protocol
+if TYPE_CHECKING:  # the names alone are read without the schema, by ``study --help``
+    from study.protocol.schema import Protocol
 
 #: The scales a user chooses with ``--scale``.
 SCALES = ("full", "quick")

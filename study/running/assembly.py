@@ -18,8 +18,8 @@ from study.interfaces import FeedbackSource, Learner
 from study.learners.catalogue import Context
 from study.participants import simulated_participants
 from study.participants.gesture import latency_steps
-from study.protocol import ConditionBase, Protocol
 from study.protocol.plan import Job
+from study.protocol.schema import ConditionBase, Protocol
 from study.running.batch import Batch
 from tasks import Task, control_period
 

@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from study.participants.population import ROLES
-from study.protocol import ConditionBase, Protocol, ProtocolError
+from study.protocol.files import ProtocolError
 from study.protocol.limits import MAX_PLANNED_RUNS
 from study.protocol.plan import Job
+from study.protocol.schema import ConditionBase, Protocol
 from study.running.assembly import build_learner, build_participants
 
 

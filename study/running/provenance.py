@@ -10,7 +10,7 @@ import subprocess
 from datetime import datetime, timezone
 from pathlib import Path
 
-from study.protocol import ProtocolFile
+from study.protocol.files import ProtocolFile
 
 PACKAGES = ("numpy", "scipy", "pandas", "pydantic", "gymnasium")
 

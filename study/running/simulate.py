@@ -16,9 +16,10 @@ import numpy as np
 from tqdm import tqdm
 
 from study.interfaces import EpisodeRecord
-from study.protocol import Protocol, ProtocolFile
+from study.protocol.files import ProtocolFile
 from study.protocol.plan import Job, build_plan
 from study.protocol.scale import scaled
+from study.protocol.schema import Protocol
 from study.running.assembly import build_batch
 from study.running.batch import Batch
 from study.running.budget import check_fits

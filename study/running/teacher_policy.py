@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from study.protocol import Protocol
 from study.protocol.plan import Job
+from study.protocol.schema import Protocol
 from study.running.assembly import condition_features
 from study.store import Store, StoreError
 
