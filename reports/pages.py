@@ -15,6 +15,7 @@ from pathlib import Path
 import jinja2
 
 from reports.format import given, number, pvalue, share, shown
+from study.errors import StudyError
 from study.filesystem import write_atomically
 from study.running.provenance import git_commit, package_version
 
@@ -25,7 +26,7 @@ TEMPLATES.filters |= {"number": number, "share": share, "pvalue": pvalue, "shown
 PAGE_PACKAGES = ("numpy", "scipy", "pandas", "statsmodels", "matplotlib", "jinja2")
 
 
-class ReportError(RuntimeError):
+class ReportError(StudyError, RuntimeError):
     """A report that cannot be written; the page that was there, if any, is unchanged."""
 
 

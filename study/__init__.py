@@ -9,6 +9,7 @@ simulated participants are one batch.
 
 The packages, each depending only on those before it:
 
+- :mod:`study.errors`: the base of the errors the ``study`` command reports in one line;
 - :mod:`study.interfaces`: the step and roll-out interfaces, and the records of an episode;
 - :mod:`study.credit`: delay densities and the credit assigner's buffer;
 - :mod:`study.approximators`: RBF grids, Takagi-Sugeno rule bases, boxes;

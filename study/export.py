@@ -71,6 +71,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from study.errors import StudyError
 from study.protocol.files import ProtocolError, parse
 from study.protocol.plan import AUTONOMOUS
 from study.protocol.schema import Protocol
@@ -167,7 +168,7 @@ SESSIONS_SIDECAR = {
 }
 
 
-class ExportError(RuntimeError):
+class ExportError(StudyError, RuntimeError):
     """A study file that cannot be exported, or an OUT that must not be written."""
 
 

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from study.errors import StudyError
 from study.filesystem import Lock, write_atomically
 
 COLUMNS = ("participant_id", "age", "occupation", "group")
@@ -62,7 +63,7 @@ SIDECAR = {
 }
 
 
-class RosterError(ValueError):
+class RosterError(StudyError, ValueError):
     """A roster that cannot be read, or a participant that cannot be added or found."""
 
 

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from study.errors import StudyError
 from study.filesystem import Lock, LockHeld, sync_folder
 from study.interfaces import EpisodeRecord, InputEvent
 
@@ -116,7 +117,7 @@ PARAMETERS = """CREATE TABLE IF NOT EXISTS parameters (
     text TEXT NOT NULL, PRIMARY KEY (participant, condition, role, name))"""
 
 
-class StoreError(RuntimeError):
+class StoreError(StudyError, RuntimeError):
     """A study file that cannot be created, opened or written."""
 
 

@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 
 from study.calibration.fit import ParticipantFit
+from study.errors import StudyError
 from study.filesystem import write_atomically
 
 #: What the first line of every file we write says (after "# " in TOML, "<!-- " in HTML).
@@ -28,7 +29,7 @@ MARKER = f"# {MADE_BY}"
 UNFITTED = {"min_alternation_s": 0.0, "prediction_spread": 0.0}
 
 
-class OutputError(RuntimeError):
+class OutputError(StudyError, RuntimeError):
     """An output file that is not ours stands in the way."""
 
 

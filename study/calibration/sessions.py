@@ -14,13 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from study.errors import StudyError
 from study.live.replay import ReplaySource, play
 from study.protocol.schema import Protocol
 from study.running import build_batch, resume_recorded
 from study.store import Store, StoreError
 
 
-class CalibrationError(RuntimeError):
+class CalibrationError(StudyError, RuntimeError):
     """A study file that cannot be calibrated: its participants gave too few corrections to fit."""
 
 

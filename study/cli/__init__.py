@@ -7,8 +7,6 @@ import shlex
 import sys
 
 from reports.chapter import CHAPTERS
-from reports.pages import ReportError
-from study.calibration import CalibrationError, OutputError
 from study.cli import (
     calibrate,
     demo,
@@ -22,11 +20,7 @@ from study.cli import (
     simulate,
     validate,
 )
-from study.export import ExportError
-from study.protocol.files import ProtocolError
-from study.roster import RosterError
-from study.running import DivergedError
-from study.store import StoreError
+from study.errors import StudyError
 
 DESCRIPTION = """\
 coach-study runs user studies of interactive machine learning (the COACH thesis's studies and
@@ -58,8 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.command(args)
-    except (ProtocolError, StoreError, DivergedError, RosterError, ExportError, ReportError, CalibrationError,
-            OutputError) as err:
+    except StudyError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+from study.errors import StudyError
 from study.participants.population import PopulationError
 from study.protocol.limits import MAX_FILE_BYTES
 from study.protocol.messages import describe, follows_from, plain, written_here
@@ -26,7 +27,7 @@ from study.protocol.populations import Named, named_files, resolve
 from study.protocol.schema import Protocol
 
 
-class ProtocolError(ValueError):
+class ProtocolError(StudyError, ValueError):
     """A protocol file that cannot be used; ``str()`` lists every problem, one per line."""
 
 

@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from study.errors import StudyError
 from study.interfaces import (
     EpisodeRecord,
     FeedbackSource,
@@ -34,7 +35,7 @@ from tasks.base import feedback_dim
 from tasks.world import world
 
 
-class DivergedError(RuntimeError):
+class DivergedError(StudyError, RuntimeError):
     """A run's numbers stopped being numbers; nothing of that episode is recorded."""
 
 
