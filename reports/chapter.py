@@ -19,6 +19,7 @@ from reports import figures, stats
 from reports.build import Study, load_study, value_label, write_report
 from reports.claims import summary_counts
 from reports.companion import Companion, companion_claims
+from reports.experiments import EXPERIMENTS, TABLE_4_2_STUDIES, letters_study
 from reports.format import given, number, pvalue, setting, shown
 from reports.pages import TEMPLATES, page_provenance, write_page
 from study.learners.policy_search.linear import initial_spread
@@ -34,7 +35,8 @@ class Chapter:
     number : int
     title : str
     experiments : list of (figure, study name)
-        In the thesis's order; each study name is a protocol file's (``protocols/<name>.toml``).
+        In the thesis's order (the chapter's :data:`reports.experiments.EXPERIMENTS`); each study
+        name is a protocol file's (``protocols/<name>.toml``).
     tables : callable
         ``tables(protocols)`` -> the chapter's parameter tables (:class:`ParameterTable`).
     comparison : callable, optional
@@ -270,15 +272,6 @@ THESIS_TABLE_4_2 = {
     "wedge": ThesisCosts("simulated inverted wedge", 0.2276, 0.07024),
     "real wedge": ThesisCosts("real inverted wedge", 0.2718, 0.0838),
 }
-#: The study of each row of Table 4.2 that the platform runs; a row without one shows the
-#: thesis's numbers only.
-TABLE_4_2_STUDIES = {
-    "Cart-Pole": "ch4-table4-2-cartpole",
-    "pendulum": "ch4-table4-2-pendulum",
-    "real pendulum": "ch4-table4-2-pendulum-real",
-    "wedge": "ch4-table4-2-wedge",
-    "real wedge": "ch4-table4-2-wedge-real",
-}
 
 
 def cost(value: float) -> float:
@@ -380,13 +373,6 @@ THESIS_TABLES_5 = {
 #: Each table's averages: COACH's reduction after five episodes, five more demonstrations', and
 #: COACH's after its first episode ("decreased 73%", "53.8%").
 THESIS_AVERAGES_5 = {"5.1": (0.7983, 0.40, 0.73), "5.2": (0.844, 0.307, 0.538)}
-#: The study of each row: its table, and the arm that writes.
-TABLES_5_ARMS = {"5.1": "3dof", "5.2": "6dof"}
-
-
-def letters_study(table: str, symbol: str) -> str:
-    figure = "5-6" if table == "5.1" else "5-9"
-    return f"ch5-fig{figure}-letters-{TABLES_5_ARMS[table]}-{symbol}"
 
 
 def errors_row(section: dict) -> dict | None:
@@ -450,36 +436,16 @@ CUPS = Overlay("5.21", "ball in a cup from scratch, the big cup and the small cu
     "longer. Here both are the simulated teacher's, who is satisfied only once the ball comes down within the "
     "cup's opening (a smaller opening with the small cup); the cost (5.8)-(5.9) is the same for both cups.")
 
-CHAPTER_3_EXPERIMENTS = [
-    ("3.4a", "ch3-fig3-4a-mountaincar-keyboard"), ("3.4b", "ch3-fig3-4b-mountaincar-gestures"),
-    ("3.5a", "ch3-fig3-5a-cartpole-keyboard"), ("3.5b", "ch3-fig3-5b-cartpole-keyboard-5x"),
-    ("3.5c", "ch3-fig3-5c-cartpole-gestures"), ("3.6", "ch3-fig3-6-dribbling-1d"),
-    ("3.8", "ch3-fig3-8-dribbling-3d"), ("3.11", "ch3-fig3-11-bicycle"),
-    ("3.12, 3.13", "ch3-ablation-cartpole"),
-]
 #: Issue 13's split: human-like teachers calibrated on 3.5a, predicting 3.4a, 3.5b, 3.5c and 3.11.
 HUMAN_LIKE = Companion("human-like teachers (calibrated on 3.5a only)", {
-    name: f"ch3-human-like-fig{figure.replace('.', '-')}" for figure, name in CHAPTER_3_EXPERIMENTS
+    name: f"ch3-human-like-fig{figure.replace('.', '-')}" for figure, name in EXPERIMENTS[3]
     if figure in ("3.4a", "3.5a", "3.5b", "3.5c", "3.11")}, calibrated_on="ch3-fig3-5a-cartpole-keyboard")
-CHAPTER_3 = Chapter(3, "COACH against TAMER, ACTAMER, SARSA(λ) and teleoperation", CHAPTER_3_EXPERIMENTS, table_3_1,
+CHAPTER_3 = Chapter(3, "COACH against TAMER, ACTAMER, SARSA(λ) and teleoperation", EXPERIMENTS[3], table_3_1,
                     companion=HUMAN_LIKE)
-CHAPTER_4 = Chapter(4, "COACH with policy search: the hybrids SeqCOACH+PS and SimuCOACH+PS", [
-    ("4.3", "ch4-fig4-3-cartpole-ps"), ("4.4", "ch4-fig4-4-hybrids-eta0"), ("4.5", "ch4-fig4-5-hybrids-eta20"),
-    ("4.6", "ch4-fig4-6-hybrids-eta40"), ("4.7", "ch4-fig4-7-cartpole-people"), ("4.9", "ch4-fig4-9-pendulum"),
-    ("4.9, real", "ch4-fig4-9-pendulum-real"), ("4.11", "ch4-fig4-11-arm-ik"),
-    *((f"T4.2, {label}", name) for label, name in TABLE_4_2_STUDIES.items()),
-], table_4_4, table_4_2, "table-4-2.html.j2", table_4_2_markdown)
-CHAPTER_5 = Chapter(5, "COACH for movement primitives: writing symbols, PI² on the via-point movements, and ball in a cup", [
-    *((f"5.6, {symbol}", letters_study("5.1", symbol)) for symbol in THESIS_TABLES_5["5.1"]),
-    *((f"5.9, {symbol}", letters_study("5.2", symbol)) for symbol in THESIS_TABLES_5["5.2"]),
-    ("5.11, z to 2", "ch5-fig5-11-reuse-z-2"), ("5.11, V to U", "ch5-fig5-11-reuse-v-u"),
-    ("5.13", "ch5-fig5-13-viapoint-1dof"),
-    *((f"{figure}, {space} space", f"ch5-fig{figure.replace('.', '-')}-viapoint-{dofs}dof{suffix}")
-      for figure, dofs in (("5.15", 2), ("5.16", 10), ("5.17", 50))
-      for space, suffix in (("joint", ""), ("Cartesian", "-cartesian"))),
-    ("5.19", "ch5-fig5-19-ball-in-cup-demo"), ("5.20", "ch5-fig5-20-ball-in-cup-scratch"),
-    ("5.21", "ch5-fig5-21-ball-in-cup-small"),
-], table_5, tables_5_1_5_2, "tables-5-1-5-2.html.j2", tables_5_markdown, (CUPS,))
+CHAPTER_4 = Chapter(4, "COACH with policy search: the hybrids SeqCOACH+PS and SimuCOACH+PS", EXPERIMENTS[4],
+                    table_4_4, table_4_2, "table-4-2.html.j2", table_4_2_markdown)
+CHAPTER_5 = Chapter(5, "COACH for movement primitives: writing symbols, PI² on the via-point movements, and ball in a cup",
+                    EXPERIMENTS[5], table_5, tables_5_1_5_2, "tables-5-1-5-2.html.j2", tables_5_markdown, (CUPS,))
 #: The chapters that exist, by number.
 CHAPTERS = {3: CHAPTER_3, 4: CHAPTER_4, 5: CHAPTER_5}
 

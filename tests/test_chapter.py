@@ -250,8 +250,18 @@ def test_a_table_4_2_study_not_given_shows_the_thesis_and_not_run(chapter_4, tmp
     assert '<td>simulated pendulum swing-up</td><td class="num">−81.79</td>\n<td class="not">not run</td>' in page
 
 
+def test_the_chapters_run_the_experiments_the_command_lists_and_tables_5_name_their_symbols():
+    from reports.chapter import CHAPTERS, THESIS_TABLES_5
+    from reports.experiments import EXPERIMENTS, TABLES_5_SYMBOLS
+
+    assert {number: chapter.experiments for number, chapter in CHAPTERS.items()} == EXPERIMENTS
+    assert all(chapter.number == number for number, chapter in CHAPTERS.items())
+    assert all(tuple(symbols) == TABLES_5_SYMBOLS for symbols in THESIS_TABLES_5.values())
+
+
 def test_tables_5_1_and_5_2_put_our_reductions_beside_the_thesis_and_average_the_symbols_measured():
-    from reports.chapter import THESIS_TABLES_5, letters_study, tables_5_1_5_2
+    from reports.chapter import THESIS_TABLES_5, tables_5_1_5_2
+    from reports.experiments import letters_study
 
     def section(name, demos, coach, scale="full"):
         return {"name": name, "missing": False, "scale": scale, "live": False,
