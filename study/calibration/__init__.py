@@ -10,10 +10,8 @@ sign, d the reaction delay and H the anticipation horizon, both in control steps
 - :mod:`study.calibration.population`: the spread between participants;
 - :mod:`study.calibration.files`: the profile and population files;
 - :mod:`study.calibration.calibrate`: a study file in, its fits out (``study calibrate``);
-- :mod:`study.calibration.recovery`: parameter recovery, simulated teachers at the keyboard.
+- :mod:`study.calibration.recovery`: parameter recovery, simulated teachers at the keyboard;
+- :mod:`study.calibration.sizes`: the least a fit needs, and the bootstrap's replicates.
+
+The package imports none of them: ``study --help`` reads the sizes without the fit's libraries.
 """
-
-from study.calibration.files import OutputError
-from study.calibration.sessions import CalibrationError
-
-__all__ = ["CalibrationError", "OutputError"]

@@ -19,7 +19,6 @@ from study.calibration.files import (
     write_ours,
 )
 from study.calibration.fit import (
-    BOOTSTRAP,
     ParticipantFit,
     check_enough,
     fit_participant,
@@ -30,6 +29,7 @@ from study.calibration.sessions import (
     LiveEpisode,
     corrective_episodes,
 )
+from study.calibration.sizes import BOOTSTRAP
 from study.live.replay import live_sessions
 from study.running.provenance import git_commit
 from study.store import Store

@@ -17,15 +17,11 @@ import pandas as pd
 
 from study.calibration import estimators as est
 from study.calibration.sessions import CalibrationError, LiveEpisode
+from study.calibration.sizes import BOOTSTRAP, MIN_CORRECTIONS, MIN_EPISODES
 from study.credit import delay_spec
 from tasks import Task, control_period
 from tasks.base import internal_model, watches_effector
 
-#: The least a fit needs, per participant.
-MIN_CORRECTIONS = 50
-MIN_EPISODES = 3
-#: Bootstrap replicates of the intervals.
-BOOTSTRAP = 200
 #: The horizons a bootstrap replicate chooses among: those within this log-likelihood of the best.
 CANDIDATE_BOUND = 4.0
 

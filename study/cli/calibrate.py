@@ -6,11 +6,11 @@ import argparse
 import textwrap
 from pathlib import Path
 
+from study.calibration.sizes import BOOTSTRAP, MIN_CORRECTIONS, MIN_EPISODES
+
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study calibrate`` to the ``study`` command's subcommands."""
-    from study.calibration.fit import BOOTSTRAP, MIN_CORRECTIONS, MIN_EPISODES
-
     calibrate = commands.add_parser("calibrate", help="fit teacher models to the live sessions of a study file",
                                     formatter_class=formatter, description=textwrap.dedent(f"""\
         Fit the simulated corrective teacher (study/participants/teachers.py) to each
