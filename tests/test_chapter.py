@@ -100,8 +100,7 @@ def test_reproduce_markdown_prints_the_tables_it_writes(tmp_path, capsys, monkey
     from reports import chapter as chapters
 
     one = chapters.Chapter(3, "test", [("3.4a", "ch3-fig3-4a-mountaincar-keyboard")], chapters.table_3_1)
-    monkeypatch.setitem(chapters.CHAPTERS, 3, one)
-    monkeypatch.setattr("study.cli.reproduce.CHAPTERS", {3: one})
+    monkeypatch.setattr(chapters, "CHAPTERS", {3: one})
     assert main(["reproduce", "--scale", "quick", "--out", str(tmp_path), "--markdown", "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert printed == (tmp_path / "report" / "results.md").read_text() + "\n"

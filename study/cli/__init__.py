@@ -1,4 +1,9 @@
-"""The ``study`` command: one module per subcommand, each adding its parser (``add_parser``)."""
+"""The ``study`` command: one module per subcommand, each adding its parser (``add_parser``).
+
+A command's module imports what the command runs in the function that runs it, so that building
+the parser (``study --help``) loads no numerical library, and each command only the libraries it
+uses: ``study simulate`` draws no figure, and never imports matplotlib.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,7 @@ import argparse
 import shlex
 import sys
 
-from reports.chapter import CHAPTERS
+from reports.experiments import EXPERIMENTS
 from study.cli import (
     calibrate,
     demo,
@@ -68,7 +73,7 @@ def after_interrupt(argv: list[str]) -> str:
     if argv[:1] == ["power"]:
         again = [a for a in argv if a != "--overwrite"]
         return f"every finished episode of the pool is recorded; continue with: study {shlex.join(again)}"
-    if argv[:1] in (["reproduce"], ["demo"]) or argv[:1] in ([f"chapter{n}"] for n in CHAPTERS):
+    if argv[:1] in (["reproduce"], ["demo"]) or argv[:1] in ([f"chapter{n}"] for n in EXPERIMENTS):
         return f"every finished episode is recorded; the same command continues: study {shlex.join(argv)}"
     return "nothing was left half-written"
 

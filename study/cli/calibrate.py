@@ -54,6 +54,7 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_calibrate_command(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
     from reports.calibration import calibration_page
     from study.calibration.calibrate import calibrate, default_out, write_profiles
     from study.calibration.files import write_ours

@@ -6,10 +6,6 @@ import argparse
 import textwrap
 from pathlib import Path
 
-from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol.files import load, protocol_file
-from study.running import simulate, study_path
-
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study demo`` to the ``study`` command's subcommands."""
@@ -24,7 +20,11 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_demo(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
     from reports.build import build_report
+    from reports.claims import METRICS as CLAIM_METRICS
+    from study.protocol.files import load, protocol_file
+    from study.running import simulate, study_path
 
     source = load(protocol_file("example-quick.toml"), CLAIM_METRICS)
     path = simulate(source, args.out, resume=study_path(source.protocol, args.out).exists())

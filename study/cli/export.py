@@ -6,8 +6,6 @@ import argparse
 import textwrap
 from pathlib import Path
 
-from study.export import SIMULATED_ID, export_bids
-
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study export`` to the ``study`` command's subcommands."""
@@ -33,6 +31,9 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_export(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from study.export import SIMULATED_ID, export_bids
+
     summary = export_bids(args.study_file, args.bids, args.roster)
     print(f"wrote {summary.out}: {len(summary.participants)} participants, {summary.runs} runs"
           + (f", {summary.autonomous_runs} autonomous runs in sourcedata/autonomous" if summary.autonomous_runs else ""))

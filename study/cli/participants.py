@@ -6,8 +6,6 @@ import argparse
 import textwrap
 from pathlib import Path
 
-from study.roster import Roster
-
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study participants`` to the ``study`` command's subcommands."""
@@ -50,6 +48,9 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_add(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from study.roster import Roster
+
     roster = Roster.load(args.roster)
     row = roster.add(args.participant_id, args.age, args.occupation, args.group)
     print(f"added {row.participant_id} ({row.describe()}) to {roster.path}; "
@@ -58,6 +59,8 @@ def run_add(args: argparse.Namespace) -> int:
 
 
 def run_list(args: argparse.Namespace) -> int:
+    from study.roster import Roster  # when the command runs (see study.cli)
+
     roster = Roster.load(args.roster)
     if not roster.participants:
         print(f"{roster.path}: no participants yet; add one with: study participants add sub-01 "

@@ -6,13 +6,6 @@ import argparse
 import textwrap
 from pathlib import Path
 
-from reports.claims import METRICS as CLAIM_METRICS
-from reports.power import analyse_power, summary_lines, write_power
-from study.protocol.files import ProtocolError, load
-from study.protocol.scale import POWER
-from study.running import simulate, study_path
-from study.store import set_aside
-
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study power`` to the ``study`` command's subcommands."""
@@ -54,6 +47,14 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_power(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from reports.claims import METRICS as CLAIM_METRICS
+    from reports.power import analyse_power, summary_lines, write_power
+    from study.protocol.files import ProtocolError, load
+    from study.protocol.scale import POWER
+    from study.running import simulate, study_path
+    from study.store import set_aside
+
     protocol_file = load(args.protocol, CLAIM_METRICS)
     if protocol_file.protocol.analysis.power is None:
         raise ProtocolError(f"{args.protocol}: no [analysis.power] table; name the effect there, e.g. "

@@ -26,6 +26,7 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_replay_command(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
     from study.live.replay import replay_study
 
     results = replay_study(args.study_file, args.participant, args.show)

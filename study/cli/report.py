@@ -23,6 +23,7 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_report(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
     from reports.build import build_report
 
     print(f"report: {build_report(args.study_file, args.out)}")

@@ -1,9 +1,10 @@
 """``study reproduce``: every experiment of the thesis's chapters with simulated participants,
 the chapter pages and the whole-thesis page; ``study chapterN``, the same for one chapter.
 
-Each protocol of :data:`reports.chapter.CHAPTERS` is simulated into ``OUT/<study>.sqlite`` (a
-study already there is resumed, so an interrupted job continues and a finished one is reused);
-then each chapter's page, each study's own report and ``index.html`` are built in ``OUT/report``.
+Each protocol of :data:`reports.experiments.EXPERIMENTS` is simulated into ``OUT/<study>.sqlite``
+(a study already there is resumed, so an interrupted job continues and a finished one is
+reused); then each chapter's page, each study's own report and ``index.html`` are built in
+``OUT/report``.
 """
 
 from __future__ import annotations
@@ -14,18 +15,13 @@ import textwrap
 import time
 from pathlib import Path
 
-from reports.chapter import CHAPTERS, build_chapter, heading
-from reports.claims import METRICS as CLAIM_METRICS
-from reports.thesis import build_thesis, results_markdown
-from study.filesystem import write_atomically
-from study.protocol.files import load, protocol_file
+from reports.experiments import EXPERIMENTS
 from study.protocol.scale import SCALES
-from study.running import simulate, study_path
 
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study reproduce`` to the ``study`` command's subcommands."""
-    chapters = ", ".join(str(n) for n in CHAPTERS)
+    chapters = ", ".join(str(n) for n in EXPERIMENTS)
     reproduce = commands.add_parser("reproduce", help="simulate every experiment of the thesis and build its pages",
                                     formatter_class=formatter, description=textwrap.dedent(f"""\
         Run every protocol of the chapters the platform covers (now: {chapters}) with its simulated
@@ -47,15 +43,15 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
           study reproduce --scale quick
           study reproduce --chapter 4 --scale quick
           study reproduce --out thesis-full --markdown"""))
-    reproduce.add_argument("--chapter", type=int, choices=sorted(CHAPTERS), action="append", metavar="N",
+    reproduce.add_argument("--chapter", type=int, choices=sorted(EXPERIMENTS), action="append", metavar="N",
                            help=f"only this chapter ({chapters}); repeat for several (default: all)")
     add_options(reproduce, "thesis")
     reproduce.set_defaults(command=run_reproduce)
-    for number, chapter in CHAPTERS.items():
+    for number, experiments in EXPERIMENTS.items():
         one = commands.add_parser(f"chapter{number}", help=f"the same for chapter {number} alone, into ./chapter{number}",
                                   formatter_class=formatter, description=textwrap.dedent(f"""\
             study reproduce --chapter {number} --out chapter{number}: simulate each of the
-            {len(chapter.experiments)} experiments of the thesis's chapter {number} and build chapter{number}.html,
+            {len(experiments)} experiments of the thesis's chapter {number} and build chapter{number}.html,
             every figure and table of the chapter with the thesis's claims beside our numbers.
 
             examples:
@@ -76,6 +72,11 @@ def add_options(parser: argparse.ArgumentParser, out: str) -> None:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from reports.chapter import CHAPTERS, build_chapter
+    from reports.thesis import build_thesis, results_markdown
+    from study.filesystem import write_atomically
+
     pages = []
     for number in args.chapter or sorted(CHAPTERS):
         chapter = CHAPTERS[number]
@@ -94,6 +95,12 @@ def run_reproduce(args: argparse.Namespace) -> int:
 
 def run_experiment(figure: str, name: str, args: argparse.Namespace) -> Path:
     """Simulate one protocol into OUT, resuming what is there; returns its study file."""
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from reports.chapter import heading
+    from reports.claims import METRICS as CLAIM_METRICS
+    from study.protocol.files import load, protocol_file
+    from study.running import simulate, study_path
+
     source = load(protocol_file(f"{name}.toml"), CLAIM_METRICS)
     path = study_path(source.protocol, args.out, args.scale)
     start = time.perf_counter()

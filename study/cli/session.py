@@ -1,4 +1,4 @@
-"""``study session``: one participant's live session in a window. pygame is imported only when it runs."""
+"""``study session``: one participant's live session in a window."""
 
 from __future__ import annotations
 
@@ -6,9 +6,6 @@ import argparse
 import sys
 import textwrap
 from pathlib import Path
-
-from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol.files import load
 
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
@@ -66,8 +63,11 @@ def window_size(text: str) -> tuple[int, int]:
 
 
 def run_session_command(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from reports.claims import METRICS as CLAIM_METRICS
     from study.live.inputs import InputUnavailable
     from study.live.session import SessionError, SessionOptions, run_session
+    from study.protocol.files import load
 
     load(args.protocol, CLAIM_METRICS)  # the whole protocol is checked before a participant sits down
     recogniser = None

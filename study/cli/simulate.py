@@ -6,12 +6,8 @@ import argparse
 import textwrap
 from pathlib import Path
 
-from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol.files import load
 from study.protocol.limits import MAX_PARTICIPANTS
 from study.protocol.scale import SCALES
-from study.running import simulate, study_path
-from study.store import set_aside
 
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
@@ -55,6 +51,12 @@ def positive(text: str) -> int:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from reports.claims import METRICS as CLAIM_METRICS
+    from study.protocol.files import load
+    from study.running import simulate, study_path
+    from study.store import set_aside
+
     protocol_file = load(args.protocol, CLAIM_METRICS)
     path = study_path(protocol_file.protocol, args.out, args.scale)
     if args.overwrite and path.exists():

@@ -7,10 +7,6 @@ import sys
 import textwrap
 from pathlib import Path
 
-from reports.claims import METRICS as CLAIM_METRICS
-from study.protocol.files import ProtocolError, load
-from study.running.budget import largest_batch
-
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study validate`` to the ``study`` command's subcommands."""
@@ -27,6 +23,11 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_validate(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
+    from reports.claims import METRICS as CLAIM_METRICS
+    from study.protocol.files import ProtocolError, load
+    from study.running.budget import largest_batch
+
     failed = 0
     for path in args.protocols:
         try:
