@@ -20,7 +20,7 @@ from reports.format import duration
 from reports.paired import teleoperation_vs_teaching
 from reports.thesis import build_thesis, results_markdown
 from study.cli import main
-from study.protocol import load, parse
+from study.protocol.files import load, parse
 from study.running import simulate
 from study.running.teacher_policy import best_run
 
@@ -101,8 +101,7 @@ def test_reproduce_markdown_prints_the_tables_it_writes(tmp_path, capsys, monkey
     from reports import chapter as chapters
 
     one = chapters.Chapter(3, "test", [("3.4a", "ch3-fig3-4a-mountaincar-keyboard")], chapters.table_3_1)
-    monkeypatch.setitem(chapters.CHAPTERS, 3, one)
-    monkeypatch.setattr("study.cli.reproduce.CHAPTERS", {3: one})
+    monkeypatch.setattr(chapters, "CHAPTERS", {3: one})
     assert main(["reproduce", "--scale", "quick", "--out", str(tmp_path), "--markdown", "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert printed == (tmp_path / "report" / "results.md").read_text() + "\n"
@@ -251,8 +250,18 @@ def test_a_table_4_2_study_not_given_shows_the_thesis_and_not_run(chapter_4, tmp
     assert '<td>simulated pendulum swing-up</td><td class="num">−81.79</td>\n<td class="not">not run</td>' in page
 
 
+def test_the_chapters_run_the_experiments_the_command_lists_and_tables_5_name_their_symbols():
+    from reports.chapter import CHAPTERS, THESIS_TABLES_5
+    from reports.experiments import EXPERIMENTS, TABLES_5_SYMBOLS
+
+    assert {number: chapter.experiments for number, chapter in CHAPTERS.items()} == EXPERIMENTS
+    assert all(chapter.number == number for number, chapter in CHAPTERS.items())
+    assert all(tuple(symbols) == TABLES_5_SYMBOLS for symbols in THESIS_TABLES_5.values())
+
+
 def test_tables_5_1_and_5_2_put_our_reductions_beside_the_thesis_and_average_the_symbols_measured():
-    from reports.chapter import THESIS_TABLES_5, letters_study, tables_5_1_5_2
+    from reports.chapter import THESIS_TABLES_5, tables_5_1_5_2
+    from reports.experiments import letters_study
 
     def section(name, demos, coach, scale="full"):
         return {"name": name, "missing": False, "scale": scale, "live": False,
