@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from study.interfaces import EpisodeRecord
-from study.protocol import parse
+from study.protocol.files import parse
 from study.protocol.plan import build_plan
 from study.running import build_batch
 from study.store import Store

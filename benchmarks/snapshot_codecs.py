@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import zstandard
 
-from study.protocol import load
+from study.protocol.files import load
 from study.running import simulate
 from study.store import pack, shuffle, unpack, unshuffle
 

@@ -54,6 +54,7 @@ import numpy as np
 import pandas as pd
 import zstandard
 
+from study.errors import StudyError
 from study.filesystem import Lock, LockHeld, sync_folder
 from study.interfaces import EpisodeRecord, InputEvent
 
@@ -136,7 +137,7 @@ PARAMETERS = """CREATE TABLE IF NOT EXISTS parameters (
     text TEXT NOT NULL, PRIMARY KEY (participant, condition, role, name))"""
 
 
-class StoreError(RuntimeError):
+class StoreError(StudyError, RuntimeError):
     """A study file that cannot be created, opened or written."""
 
 

@@ -4,6 +4,7 @@ page; and the README's results tables, made from the same records. Chapter 4's p
 made-up records (:mod:`records`), cheap and worked out by hand."""
 
 import re
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ from reports.format import duration
 from reports.paired import teleoperation_vs_teaching
 from reports.thesis import build_thesis, results_markdown
 from study.cli import main
-from study.protocol import load, parse
+from study.protocol.files import load, parse
 from study.running import simulate
 from study.running.teacher_policy import best_run
 
@@ -100,8 +101,7 @@ def test_reproduce_markdown_prints_the_tables_it_writes(tmp_path, capsys, monkey
     from reports import chapter as chapters
 
     one = chapters.Chapter(3, "test", [("3.4a", "ch3-fig3-4a-mountaincar-keyboard")], chapters.table_3_1)
-    monkeypatch.setitem(chapters.CHAPTERS, 3, one)
-    monkeypatch.setattr("study.cli.reproduce.CHAPTERS", {3: one})
+    monkeypatch.setattr(chapters, "CHAPTERS", {3: one})
     assert main(["reproduce", "--scale", "quick", "--out", str(tmp_path), "--markdown", "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert printed == (tmp_path / "report" / "results.md").read_text() + "\n"
@@ -250,8 +250,18 @@ def test_a_table_4_2_study_not_given_shows_the_thesis_and_not_run(chapter_4, tmp
     assert '<td>simulated pendulum swing-up</td><td class="num">−81.79</td>\n<td class="not">not run</td>' in page
 
 
+def test_the_chapters_run_the_experiments_the_command_lists_and_tables_5_name_their_symbols():
+    from reports.chapter import CHAPTERS, THESIS_TABLES_5
+    from reports.experiments import EXPERIMENTS, TABLES_5_SYMBOLS
+
+    assert {number: chapter.experiments for number, chapter in CHAPTERS.items()} == EXPERIMENTS
+    assert all(chapter.number == number for number, chapter in CHAPTERS.items())
+    assert all(tuple(symbols) == TABLES_5_SYMBOLS for symbols in THESIS_TABLES_5.values())
+
+
 def test_tables_5_1_and_5_2_put_our_reductions_beside_the_thesis_and_average_the_symbols_measured():
-    from reports.chapter import THESIS_TABLES_5, letters_study, tables_5_1_5_2
+    from reports.chapter import THESIS_TABLES_5, tables_5_1_5_2
+    from reports.experiments import letters_study
 
     def section(name, demos, coach, scale="full"):
         return {"name": name, "missing": False, "scale": scale, "live": False,
@@ -300,7 +310,10 @@ def test_the_human_like_column_judges_the_figures_claims_on_its_companion_with_t
         return 30.0 if job.condition == "sarsa" else 10.0 * e
 
     fig = write_study("ch3-fig3-5a-cartpole-keyboard", tmp_path / "fig", figure, scale="full")
-    human = write_study("ch3-human-like-fig3-5a", tmp_path / "human", lambda j, e: 20.0 * e, scale="full")
+    # The companion's operators balance 100 steps an episode, so its COACH (20·e) passes them at
+    # episode 6 (e = 5): a claim about people, judged on the companion's stand-ins for them.
+    human = write_study("ch3-human-like-fig3-5a", tmp_path / "human",
+                        lambda j, e: 100.0 if j.condition == "teleoperation" else 20.0 * e, scale="full")
     page = build_chapter(CHAPTER_3, [fig, human], tmp_path / "out")
     [section] = [s for s in page.sections if s["name"] == "ch3-fig3-5a-cartpole-keyboard"]
     judged = {c["text"]: h for c, h in section["companion"]}
@@ -308,12 +321,31 @@ def test_the_human_like_column_judges_the_figures_claims_on_its_companion_with_t
     assert ratio["ours"] == pytest.approx(2980 / 30) and ratio["error"] == pytest.approx(2980 / 30 - 4)
     assert ratio["calibration"]  # 3.5a is the calibration's figure
     teleoperation = judged["Teleoperation had the best performance until episode 8, when COACH passed it (3.3.2)"]
-    assert np.isnan(teleoperation["ours"])  # not rerun, and not borrowed: it has participants
+    assert teleoperation["ours"] == 6 and teleoperation["error"] == -2 and teleoperation["about"] == "people"
+    assert teleoperation["verdict"] != "needs live participants"
+    # The figure's own simulated participants do not judge it.
+    assert [c["verdict"] for c, _ in section["companion"] if c["text"] == teleoperation["text"]] == \
+        ["needs live participants"]
     html = page.page.read_text()
-    assert "human-like teachers (calibrated on 3.5a only)" in html and "a fit, not a" in html
+    assert "human-like teachers and operators (calibrated on 3.5a only)" in html and "a fit, not a" in html
     assert (tmp_path / "out" / "ch3-human-like-fig3-5a" / "report.html").exists()
     # The companion adds no rows of its own to Table 3.1.
     assert html.count("ch3-human-like-fig3-5a") == html.count("ch3-human-like-fig3-5a/")
     markdown = results_markdown([page])
     assert "| 3.5a (calibration) | COACH achieved a performance four times higher than that of SARSA" in markdown
     assert "| 95.3 |" in markdown
+
+
+def test_each_human_like_companion_reruns_its_figures_participant_conditions_unchanged_with_both_populations():
+    from reports.chapter import HUMAN_LIKE
+
+    for figure_name, companion_name in HUMAN_LIKE.studies.items():
+        figure, companion = (load(Path("protocols") / f"{n}.toml") for n in (figure_name, companion_name))
+        written = {n: tomllib.loads(f.text)["conditions"] for n, f in ((figure_name, figure), (companion_name, companion))}
+        with_people = [c for c, parsed in zip(written[figure_name], figure.protocol.conditions) if not parsed.autonomous]
+        assert written[companion_name] == with_people, companion_name
+        figure, companion = figure.protocol, companion.protocol
+        assert companion.study.seed == figure.study.seed and companion.stages == figure.stages
+        assert companion.participants.simulated == figure.participants.simulated
+        assert companion.participants.teacher.population == "profiles/human-like/population.toml"
+        assert companion.participants.operator.population == "profiles/human-like/operators.toml"

@@ -15,7 +15,7 @@ import pytest
 from records import committed, evaluated, every_table
 
 from study.cli import main
-from study.protocol import ProtocolFile, load
+from study.protocol.files import ProtocolFile, load
 from study.running import simulate
 from study.store import Store, StoreError, set_aside
 

@@ -6,11 +6,11 @@ import argparse
 import textwrap
 from pathlib import Path
 
+from study.calibration.sizes import BOOTSTRAP, MIN_CORRECTIONS, MIN_EPISODES
+
 
 def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.HelpFormatter]) -> None:
     """Add ``study calibrate`` to the ``study`` command's subcommands."""
-    from study.calibration.fit import BOOTSTRAP, MIN_CORRECTIONS, MIN_EPISODES
-
     calibrate = commands.add_parser("calibrate", help="fit teacher models to the live sessions of a study file",
                                     formatter_class=formatter, description=textwrap.dedent(f"""\
         Fit the simulated corrective teacher (study/participants/teachers.py) to each
@@ -54,6 +54,7 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
 
 def run_calibrate_command(args: argparse.Namespace) -> int:
+    # Imported when the command runs, not to build the parser (see study.cli).
     from reports.calibration import calibration_page
     from study.calibration.calibrate import calibrate, default_out, write_profiles
     from study.calibration.files import write_ours
