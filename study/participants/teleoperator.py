@@ -47,8 +47,9 @@ Sourced and assumed values
   an operator's perception lags as a trainer's reaction does is an assumption.
 - the Smith predictor through the task's own dynamics: the mechanism is sourced (Miall et al.
   1993). With μ_0 = 0, the default, the model is exact and all error comes from perception.
-- the model error μ_0 (``model_error``, default 0 until it is calibrated on Figure 3.5a's
-  teleoperation curve): that people's predictions worsen the further ahead they predict, and
+- the model error μ_0 (``model_error``, default 0, the exact model; the human-like operators'
+  1.25 is calibrated on Figure 3.5a's teleoperation curve, protocols/profiles/human-like/
+  operators.toml): that people's predictions worsen the further ahead they predict, and
   improve with experience of the process, is sourced (Rouse 1975, "Models of man as a
   suboptimal predictor", NASA N75-19161: people predict a dynamic system's future states worse
   the further ahead they predict and the less experience they have of the process); Wolpert,
