@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
@@ -84,18 +85,32 @@ def dynamics(c: CartPoleConstants, state: np.ndarray, action: np.ndarray) -> np.
     -------
     array, shape (B, 4)
     """
-    x, x_dot, theta, theta_dot = state.T
-    force = c.force_mag * np.clip(action[:, 0], -1.0, 1.0)
-    cos, sin = np.cos(theta), np.sin(theta)
-    temp = (force + c.polemass_length * theta_dot**2 * sin) / c.total_mass
-    theta_acc = (c.gravity * sin - cos * temp) / (
-        c.half_length * (4.0 / 3.0 - c.pole_mass * cos**2 / c.total_mass)
-    )
-    x_acc = temp - c.polemass_length * theta_acc * cos / c.total_mass
-    return np.stack(
-        (x + c.tau * x_dot, x_dot + c.tau * x_acc, theta + c.tau * theta_dot, theta_dot + c.tau * theta_acc),
-        axis=1,
-    )
+    theta = state[:, 2]
+    # numpy's own cos and sin (its vectorised ones may differ from libm's in the last bit); the
+    # rest in one compiled loop with the same operations in the same order (Gymnasium's).
+    return _euler_step(state, action, np.cos(theta), np.sin(theta), c.force_mag, c.polemass_length,
+                       c.total_mass, c.pole_mass, c.half_length, c.gravity, c.tau)
+
+
+@numba.njit(cache=True)
+def _euler_step(state: np.ndarray, action: np.ndarray, cos: np.ndarray, sin: np.ndarray, force_mag: float,
+                polemass_length: float, total_mass: float, pole_mass: float, half_length: float, gravity: float,
+                tau: float) -> np.ndarray:
+    """The Euler step of :func:`dynamics` given the angle's cosines and sines."""
+    out = np.empty((len(state), 4))
+    for b in range(len(state)):
+        x, x_dot, theta, theta_dot = state[b, 0], state[b, 1], state[b, 2], state[b, 3]
+        a = action[b, 0]
+        force = force_mag * (-1.0 if a < -1.0 else 1.0 if a > 1.0 else a)
+        temp = (force + polemass_length * (theta_dot * theta_dot) * sin[b]) / total_mass
+        theta_acc = (gravity * sin[b] - cos[b] * temp) / (
+            half_length * (4.0 / 3.0 - pole_mass * (cos[b] * cos[b]) / total_mass))
+        x_acc = temp - polemass_length * theta_acc * cos[b] / total_mass
+        out[b, 0] = x + tau * x_dot
+        out[b, 1] = x_dot + tau * x_acc
+        out[b, 2] = theta + tau * theta_dot
+        out[b, 3] = theta_dot + tau * theta_acc
+    return out
 
 
 def failed(c: CartPoleConstants, state: np.ndarray) -> np.ndarray:

@@ -35,6 +35,33 @@ def test_cartpole_matches_gymnasium_cartpole_v1():
                 break
 
 
+def cartpole_step_in_numpy(c, state, action):
+    """The Euler step as numpy evaluates Gymnasium's expressions: the compiled step's reference."""
+    x, x_dot, theta, theta_dot = state.T
+    force = c.force_mag * np.clip(action[:, 0], -1.0, 1.0)
+    cos, sin = np.cos(theta), np.sin(theta)
+    temp = (force + c.polemass_length * theta_dot**2 * sin) / c.total_mass
+    theta_acc = (c.gravity * sin - cos * temp) / (c.half_length * (4.0 / 3.0 - c.pole_mass * cos**2 / c.total_mass))
+    x_acc = temp - c.polemass_length * theta_acc * cos / c.total_mass
+    return np.stack((x + c.tau * x_dot, x_dot + c.tau * x_acc, theta + c.tau * theta_dot,
+                     theta_dot + c.tau * theta_acc), axis=1)
+
+
+@pytest.mark.parametrize("runs", [1, 7, 50, 1000])
+def test_the_compiled_cartpole_step_equals_numpys_to_the_bit(runs):
+    rng = np.random.default_rng(runs)
+    task = CartPole(constants=CartPoleConstants())
+    state = rng.normal(0, [1.0, 2.0, 0.3, 3.0], (runs, 4))
+    action = rng.uniform(-2, 2, (runs, 1))  # beyond ±1 too: clipped alike
+    for _ in range(200):
+        ours, reference = task.step(state, action), cartpole_step_in_numpy(task.constants, state, action)
+        assert np.array_equal(ours, reference)
+        state, action = ours, rng.uniform(-2, 2, (runs, 1))
+    with np.errstate(invalid="ignore"):
+        nan = np.array([[np.nan]] * runs)
+        assert np.array_equal(task.step(state, nan), cartpole_step_in_numpy(task.constants, state, nan), equal_nan=True)
+
+
 def test_mountaincar_matches_gymnasium_continuous():
     reference = Continuous_MountainCarEnv()
     ours = MountainCar()
