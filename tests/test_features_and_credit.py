@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from study.approximators import RBFGrid, task_features
+from study.approximators.rbf import tensor_product
 from study.credit import History, credits, delay_spec, delay_steps
 from tasks import make_task
 
@@ -108,3 +109,14 @@ def test_parametric_delays_match_their_named_twins_and_fit_by_hand():
 def test_a_bad_parametric_delay_says_what_is_wrong(spec, says):
     with pytest.raises(ValueError, match=re.escape(says)):
         credits(spec, 0.02)
+
+
+@pytest.mark.parametrize("sizes", [[3], [6, 2], [4, 4, 4, 4], [5, 5, 7, 7, 7], [20, 20]])
+def test_the_compiled_tensor_product_equals_numpys_broadcast_products_to_the_bit(sizes):
+    rng = np.random.default_rng(len(sizes))
+    for runs in (1, 50):
+        memberships = [rng.dirichlet(np.ones(k), runs) for k in sizes]
+        expected = np.ones((runs, 1))
+        for m in memberships:  # the products as numpy broadcasts them, dimension by dimension
+            expected = (expected[:, :, None] * m[:, None, :]).reshape(runs, -1)
+        assert np.array_equal(tensor_product(memberships), expected)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -63,8 +64,28 @@ def gaussian_memberships(x: np.ndarray, centres: np.ndarray, width: float | np.n
 
 
 def tensor_product(memberships: list[np.ndarray]) -> np.ndarray:
-    """Every product of one membership per dimension, C order: [(B, m_d)] -> (B, Π m_d)."""
-    out = np.ones((len(memberships[0]), 1))
-    for m in memberships:
-        out = (out[:, :, None] * m[:, None, :]).reshape(len(out), -1)
+    """Every product of one membership per dimension, C order: [(B, m_d)] -> (B, Π m_d).
+
+    The products are numpy's broadcast ``out[:, :, None] * m[:, None, :]`` dimension by dimension,
+    in a compiled loop that forms no intermediate grids: the same numbers to the bit (tested).
+    """
+    sizes = np.array([m.shape[1] for m in memberships])
+    stacked = np.zeros((len(memberships), len(memberships[0]), sizes.max()))
+    for d, m in enumerate(memberships):
+        stacked[d, :, : sizes[d]] = m
+    return _products(stacked, sizes)
+
+
+@numba.njit(cache=True)
+def _products(memberships: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """The tensor product of memberships (D, B, max m_d), each dimension's first sizes[d] columns."""
+    runs = memberships.shape[1]
+    out = np.ones((runs, 1))
+    for d in range(len(sizes)):
+        n, grown = sizes[d], np.empty((runs, out.shape[1] * sizes[d]))
+        for b in range(runs):
+            for i in range(out.shape[1]):
+                for j in range(n):
+                    grown[b, i * n + j] = out[b, i] * memberships[d, b, j]
+        out = grown
     return out
