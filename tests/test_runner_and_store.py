@@ -21,7 +21,7 @@ from study.protocol.files import ProtocolError, ProtocolFile, parse
 from study.protocol.plan import build_plan
 from study.running import Batch, DivergedError, build_batch, simulate
 from study.running.assembly import build_learner, build_participants
-from study.running.simulate import run_batch
+from study.running.simulate import run_batch, run_group, starts, writer
 from study.store import Store, StoreError, check_study_file, pack, set_aside, unpack
 from tasks.cartpole import CartPole
 
@@ -270,14 +270,18 @@ def test_a_batch_regrouped_as_its_runs_finish_gives_the_records_of_one_uninterru
     ids = store.add_runs(jobs)
     checked, check = [], store.check_recorded
     store.check_recorded = lambda records: (checked.extend(records), check(records))
-    batches, held = 0, {}
+    batches, bar = [], tqdm(disable=True)
+    if handed_on:
+        run_group(protocol, jobs, [ids[j.spawn_key] for j in jobs], starts(jobs, store, ids, {}),
+                  writer(store, {}, bar), on_batch=batches.append)
     while todo := [j for j in jobs if store.episodes_done().get(ids[j.spawn_key], 0) < j.episodes]:
-        held = run_batch(protocol, todo, ids, store.episodes_done(), store, tqdm(disable=True),
-                         held=held if handed_on else None)
-        batches += 1
+        done = store.episodes_done()
+        run_batch(protocol, todo, [ids[j.spawn_key] for j in todo], starts(todo, store, ids, done),
+                  writer(store, done, bar))
+        batches.append(todo)
     recorded = {(r, e): g for r, e, g in store.db.execute("SELECT run_id, episode, episode_return FROM episodes")}
     store.close()
-    assert batches > 1  # it did regroup
+    assert len(batches) > 1  # it did regroup
     assert recorded == {(ids[jobs[r.run_id].spawn_key], r.episode): r.episode_return for r in whole}
     assert (len(checked) == 0) == handed_on  # handed on, nothing is simulated twice
 

@@ -198,6 +198,10 @@ def _condition_model(name: str, kind: LearnerKind) -> type[ConditionBase]:
 
 
 CONDITIONS = {name: _condition_model(name, kind) for name, kind in LEARNERS.items()}
+# Each condition's model is a name of this module, as a class written here would be, so that a
+# protocol pickles: a distributed simulation sends it to its workers (study.running.distributed).
+assert not set(globals()) & {model.__name__ for model in CONDITIONS.values()}
+globals().update({model.__name__: model for model in CONDITIONS.values()})
 Condition = Annotated[Union[tuple(CONDITIONS.values())], Field(discriminator="learner")]  # noqa: UP007
 
 
@@ -256,7 +260,7 @@ class Participants(Strict):
 #: a snapshot; kept at every episode they made the bicycle's study file 6.2 GB, kept at every 10th
 #: it is about 0.58 GB (README, "The study file"). In exchange a resume after a kill simulates
 #: again at most 9 episodes of each unfinished run; a regrouped batch simulates nothing again
-#: (:func:`study.running.simulate.run_batch`).
+#: (:func:`study.running.simulate.run_group`).
 SNAPSHOT_EVERY = 10
 
 

@@ -101,7 +101,7 @@ def build_batch(protocol: Protocol, jobs: list[Job], run_ids: list[int], source:
         A live participant (or the replay of one); the condition's simulated participants when
         left out. A live participant's credit follows a person's delay unless the protocol names one.
         A demonstration stage's runs keep every step in their traces: the learners of the stages
-        after it start from them (:func:`study.running.simulate.start_from_demonstrations`).
+        after it start from them (:func:`study.running.simulate.starts`).
     oracle : callable, optional
         The simulated teacher's P_T when it follows a learned policy (``teacher.policy``).
     people : mapping, optional

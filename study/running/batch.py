@@ -130,19 +130,21 @@ class Batch:
         self.generators[run].bit_generator.state = generator
 
     def run(self, on_commit: Callable[[list[EpisodeRecord]], None],
-            keep_going: Callable[[np.ndarray], bool] = lambda active: True) -> None:
-        """Step until every run has its planned episodes, or until ``keep_going(active)`` is false
-        for the runs still active; ``on_commit(records)`` persists finished episodes."""
+            keep_going: Callable[[np.ndarray], bool] = lambda active: True, until: np.ndarray | None = None) -> None:
+        """Step until every run has its planned episodes (or its ``until`` episodes, where that is
+        fewer: a span of them), or until ``keep_going(active)`` is false for the runs still
+        active; ``on_commit(records)`` persists finished episodes."""
+        limit = self.planned if until is None else np.minimum(self.planned, until)
         for run in range(len(self.run_ids)):
             self.start_episode(run)
-        active = self.episode < self.planned
+        active = self.episode < limit
         while active.any() and keep_going(active):
             done = self.step()
             if done.any():
                 ended = np.flatnonzero(done & active)
                 on_commit([self.record(run) for run in ended])
                 self.episode[ended] += 1
-                active = self.episode < self.planned
+                active = self.episode < limit
                 for run in np.flatnonzero(done):
                     self.start_episode(run)
 
