@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from reports.experiments import EXPERIMENTS
+from study.cli.simulate import add_cluster_options, on_cluster
 from study.protocol.scale import SCALES
 
 
@@ -39,10 +40,16 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
         --markdown also writes OUT/report/results.md and prints it: the README's results
         tables, made from the same records as the pages.
 
+        --workers N simulates every experiment on one local Dask cluster of N worker processes,
+        --scheduler ADDRESS on a running Dask cluster (see study simulate --help); the records
+        are those of a serial run.
+
         examples:
           study reproduce --scale quick
           study reproduce --chapter 4 --scale quick
-          study reproduce --out thesis-full --markdown"""))
+          study reproduce --out thesis-full --markdown
+          study reproduce --scale quick --workers 4
+          study reproduce --scheduler tcp://192.168.1.10:8786"""))
     reproduce.add_argument("--chapter", type=int, choices=sorted(EXPERIMENTS), action="append", metavar="N",
                            help=f"only this chapter ({chapters}); repeat for several (default: all)")
     add_options(reproduce, "thesis")
@@ -56,7 +63,8 @@ def add_parser(commands: argparse._SubParsersAction, formatter: type[argparse.He
 
             examples:
               study chapter{number} --scale quick
-              study chapter{number} --out chapter{number}-full --markdown"""))
+              study chapter{number} --out chapter{number}-full --markdown
+              study chapter{number} --workers 4"""))
         add_options(one, f"chapter{number}")
         one.set_defaults(command=run_reproduce, chapter=[number])
 
@@ -69,6 +77,7 @@ def add_options(parser: argparse.ArgumentParser, out: str) -> None:
                         help=f"folder of the study files and the pages (default: ./{out})")
     parser.add_argument("--markdown", action="store_true", help="also write and print the README's results tables")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_cluster_options(parser)
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
@@ -78,13 +87,15 @@ def run_reproduce(args: argparse.Namespace) -> int:
     from study.filesystem import write_atomically
 
     pages = []
-    for number in args.chapter or sorted(CHAPTERS):
-        chapter = CHAPTERS[number]
-        files = [run_experiment(figure, name, args) for figure, name in chapter.experiments]
-        files += [run_experiment(f"{figure}, {chapter.companion.label}", chapter.companion.studies[name], args)
-                  for figure, name in chapter.experiments if chapter.companion and name in chapter.companion.studies]
-        pages.append(build_chapter(chapter, files, args.out / "report"))
-        print(f"chapter {number}: {pages[-1].page.resolve()}", file=sys.stderr)
+    with on_cluster(args) as client:  # one cluster for every experiment
+        for number in args.chapter or sorted(CHAPTERS):
+            chapter = CHAPTERS[number]
+            files = [run_experiment(figure, name, args, client) for figure, name in chapter.experiments]
+            files += [run_experiment(f"{figure}, {chapter.companion.label}", chapter.companion.studies[name], args,
+                                     client)
+                      for figure, name in chapter.experiments if chapter.companion and name in chapter.companion.studies]
+            pages.append(build_chapter(chapter, files, args.out / "report"))
+            print(f"chapter {number}: {pages[-1].page.resolve()}", file=sys.stderr)
     if args.markdown:
         markdown = results_markdown(pages)
         write_atomically(args.out / "report" / "results.md", markdown)
@@ -93,8 +104,9 @@ def run_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_experiment(figure: str, name: str, args: argparse.Namespace) -> Path:
-    """Simulate one protocol into OUT, resuming what is there; returns its study file."""
+def run_experiment(figure: str, name: str, args: argparse.Namespace, client=None) -> Path:
+    """Simulate one protocol into OUT, resuming what is there, on the Dask ``client``'s cluster if
+    given (:func:`study.cli.simulate.on_cluster`); returns its study file."""
     # Imported when the command runs, not to build the parser (see study.cli).
     from reports.chapter import heading
     from reports.claims import METRICS as CLAIM_METRICS
@@ -104,6 +116,6 @@ def run_experiment(figure: str, name: str, args: argparse.Namespace) -> Path:
     source = load(protocol_file(f"{name}.toml"), CLAIM_METRICS)
     path = study_path(source.protocol, args.out, args.scale)
     start = time.perf_counter()
-    simulate(source, args.out, resume=path.exists(), progress=not args.no_progress, scale=args.scale)
+    simulate(source, args.out, resume=path.exists(), progress=not args.no_progress, scale=args.scale, client=client)
     print(f"{heading(figure)}: {path} ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
     return path
