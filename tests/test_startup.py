@@ -31,11 +31,12 @@ for argv in [["--help"], *([name, "--help"] for name in commands)]:
     assert out.getvalue().startswith("usage: study"), argv
 """)
     assert "study.cli.simulate" in modules and "study.cli.calibrate" in modules
-    heavy = {"matplotlib", "scipy", "scipy.stats", "statsmodels", "pygame", "numpy", "pandas", "pybullet"}
+    heavy = {"matplotlib", "scipy", "scipy.stats", "statsmodels", "pygame", "numpy", "pandas", "pybullet", "dask",
+             "distributed"}
     assert heavy & modules == set()
 
 
-def test_simulate_imports_no_plotting_library(tmp_path):
+def test_simulate_imports_no_plotting_library_and_serially_no_dask(tmp_path):
     protocol = tmp_path / "tiny.toml"
     protocol.write_text(QUICK.read_text().replace("episodes = 20", "episodes = 1").replace("simulated = 4", "simulated = 1"))
     modules = loaded(f"""
@@ -44,3 +45,4 @@ assert main(["simulate", {str(protocol)!r}, "--scale", "quick", "--out", {str(tm
 """)
     assert (tmp_path / "example-quick-quick.sqlite").exists() and "study.running.simulate" in modules
     assert {"matplotlib", "statsmodels", "jinja2", "pygame"} & modules == set()
+    assert {"dask", "distributed", "study.running.distributed"} & modules == set()  # serial: no Dask at all
