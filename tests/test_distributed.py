@@ -2,6 +2,7 @@
 table by table, whatever the workers and whatever befalls them."""
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -9,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import psutil
 import pytest
 from distributed import WorkerPlugin
@@ -19,7 +21,16 @@ from study.cli import main
 from study.protocol.files import ProtocolFile, parse
 from study.protocol.plan import build_plan
 from study.running import simulate
-from study.running.distributed import cluster, span_length
+from study.running.batch import DivergedError
+from study.running.distributed import (
+    LIBRARIES,
+    ClusterError,
+    cluster,
+    code_fingerprint,
+    run_span,
+    span_length,
+)
+from tasks.cartpole import CartPole
 
 ROOT = Path(__file__).parents[1]
 PROTOCOLS = ROOT / "protocols"
@@ -128,6 +139,64 @@ def test_a_worker_killed_in_mid_task_loses_nothing_and_writes_nothing_twice(clie
     assert flag.exists(), "a worker was killed as it began a task"
     assert before - set(client.nthreads()), "the killed worker left the cluster (its nanny started another)"
     assert workers == serial
+
+
+def nan_beyond(limit: float):
+    """Cart-Pole's reward, not a number once the cart is further than ``limit`` from the centre:
+    a run diverges at a step of its own, however it is batched."""
+    reward = CartPole.reward
+
+    def diverging(self, state, action, next_state):
+        return np.where(np.abs(next_state[..., 0]) > limit, np.nan, reward(self, state, action, next_state))
+    diverging.original = reward
+    return diverging
+
+
+class Diverging(WorkerPlugin):
+    """Cart-Pole diverges on the workers (:func:`nan_beyond`) while the plugin is registered."""
+
+    name = "diverging"
+
+    def setup(self, worker):
+        CartPole.reward = nan_beyond(2.0)
+
+    def teardown(self, worker):
+        CartPole.reward = CartPole.reward.original
+
+
+def test_a_diverged_run_stops_the_study_with_its_earlier_episodes_recorded_as_serially(client, monkeypatch, tmp_path):
+    monkeypatch.setattr(CartPole, "reward", nan_beyond(2.0))
+    with pytest.raises(DivergedError):
+        simulate(ProtocolFile(STAGES, "p.toml"), tmp_path / "serial", progress=False)
+    serial = {row[:2]: row for row in every_table(tmp_path / "serial" / "example-quick.sqlite")["episodes"]}
+    client.register_plugin(Diverging())
+    try:
+        with pytest.raises(DivergedError) as diverged:
+            simulate(ProtocolFile(STAGES, "p.toml"), tmp_path / "workers", progress=False, client=client)
+    finally:
+        client.unregister_worker_plugin(Diverging.name)
+    workers = {row[:2]: row for row in every_table(tmp_path / "workers" / "example-quick.sqlite")["episodes"]}
+    run, episode = map(int, re.match(r"run (\d+), episode (\d+):", str(diverged.value)).groups())
+    assert {e for r, e in workers if r == run} == set(range(episode - 1))  # every earlier episode of the run
+    assert all(serial[key] == row for key, row in workers.items() if key in serial)  # the same numbers
+    assert len(set(serial) & set(workers)) > 0
+
+
+def test_workers_that_run_other_code_are_refused_before_anything_is_written(client, monkeypatch, capsys, tmp_path):
+    monkeypatch.setattr("study.running.distributed.LIBRARIES", (*LIBRARIES, "pandas"))  # this process differs
+    code_fingerprint.cache_clear()
+    try:
+        assert main(["simulate", str(PROTOCOLS / "example-quick.toml"), "--out", str(tmp_path / "out"),
+                     "--scheduler", client.scheduler.address]) == 1
+        with pytest.raises(ClusterError, match="runs other code or libraries than this process"):  # a worker that
+            client.submit(run_span, code_fingerprint(), None, [], [], [], [], None, {}, pure=False).result()  # joins later
+    finally:
+        code_fingerprint.cache_clear()
+    assert capsys.readouterr().err.splitlines() == [
+        f"error: the Dask worker at {min(client.nthreads())} runs other code or libraries than this process (the "
+        "study and tasks packages, Python, numpy, scipy, numba, pybullet, gymnasium, dtaidistance, pandas): install "
+        "the same on every machine"]
+    assert not (tmp_path / "out").exists()
 
 
 def free_port() -> int:

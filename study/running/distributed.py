@@ -18,19 +18,19 @@ its state where the study file keeps one, and where each run continues. Within a
 regroup as they finish, as in a serial simulation (:func:`~study.running.simulate.run_group`).
 No worker reads or writes the study file: the client reads what tasks start from, and writes.
 
-Spans and chains
-----------------
+Spans and tasks
+---------------
 A span ends at the next multiple of :func:`span_length` episodes (or at the run's last): the
 least multiple of ``[record] snapshot_every`` that is at least :data:`SPAN_EPISODES`. Its end is
 a kept snapshot, so a task hands the next the state the study file keeps, and an interrupted
 study resumes from there simulating nothing again; and a task is long enough (10 episodes by
 default) that building its batch (the task, a pybullet connection, the learner) is small beside
-it. When a group starts, its unfinished runs are cut into min(runs, worker threads) chains of
-consecutive runs, as equal as can be. Each chain runs its spans one after another, the next
-submitted as soon as the last returns, whatever the other chains do: the group alone keeps every
-worker busy, and each task still steps several runs together, as numpy does best. The groups
-that can start meanwhile run on the workers the earlier ones leave free: earlier groups have
-priority.
+it. A group's unfinished runs go as one task, and the runs of a task that has returned go on as
+one task: a batch steps its runs together, and costs about as much a step for one run as for
+tens (numpy's fixed cost per call dominates: 0.49 s for 3 episodes of one Cart-Pole COACH run,
+0.88 s for 32 runs, here). They are cut into more tasks of consecutive runs only where workers
+would otherwise wait: so every group that can start keeps a worker, and a group left alone, or
+the last, spreads over the free workers. The earlier groups have priority on the workers.
 
 Dependencies
 ------------
@@ -38,16 +38,18 @@ A group is submitted once every group it starts from is recorded: a learning run
 demonstration stage starts from the demonstrations, an evaluation run from the final snapshot of
 the teaching run it evaluates, a teacher that follows a learned policy from the records of that
 condition (:func:`needed`). Those groups come before it in the serial order, which is the order
-of the writes.
+of the writes; groups that need nothing unrecorded run concurrently.
 
 Writing
 -------
-Only the client writes the study file, in an order that does not depend on which task ends
-first: group after group in the serial order; within a group, each chain's first span in the
-chains' order, then each chain's second, and so on; a task's records in one transaction, in the
-order its batch finished them. A result that ends before its turn waits in memory. Episodes
-simulated again after a run's last kept snapshot (a resumed study) are checked against their
-records, as in a serial resume, and not written.
+Only the client writes the study file, in an order that depends neither on the workers nor on
+which task ends first: group after group in the serial order, and within a group round after
+round, round k being every run's span from episode k·L (L the span's length), in one
+transaction, run by run in the group's order. A result that comes before its turn waits in
+memory. Episodes simulated again after a run's last kept snapshot (a resumed study) are checked
+against their records, as in a serial resume, and not written. A run that diverges ends its
+task: the round it was in is written as far as it got, and the simulation stops, as a serial one
+does, with every earlier episode recorded.
 
 Failures
 --------
@@ -128,6 +130,7 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
         if scheduler is not None:
             reachable(scheduler)
             client = Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+            check_workers(client)
         else:
             # Its HTTP server (health checks, and the dashboard where bokeh is installed) on a free
             # local port: never one another cluster of this machine has.
@@ -145,6 +148,22 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
         client.close()
         if local is not None:
             local.close()
+
+
+def check_workers(client: Client) -> None:
+    """Refuse a cluster whose workers run other code than this process (:func:`code_fingerprint`),
+    before anything is written; a worker that joins later is checked by its first task."""
+    other = sorted(address for address, fingerprint in client.run(code_fingerprint).items()
+                   if fingerprint != code_fingerprint())
+    if other:
+        client.close()
+        raise ClusterError(different(other[0]))
+
+
+def different(worker: str) -> str:
+    """What is said of a worker whose code or libraries differ from the client's."""
+    return (f"the Dask worker at {worker} runs other code or libraries than this process (the study and tasks "
+            f"packages, Python, {', '.join(LIBRARIES)}): install the same on every machine")
 
 
 def reachable(scheduler: str) -> None:
@@ -205,9 +224,7 @@ def run_span(fingerprint: str, protocol: Protocol, jobs: list[Job], run_ids: lis
     :class:`ClusterError`) on a worker whose :func:`code_fingerprint` is not the client's
     ``fingerprint``. A diverged run ends the task with the records before it."""
     if code_fingerprint() != fingerprint:
-        raise ClusterError(f"the Dask worker at {get_worker().address} runs other code or libraries than the "
-                           f"client (the study and tasks packages, Python, {', '.join(LIBRARIES)}): install the "
-                           "same on every machine")
+        raise ClusterError(different(get_worker().address))
     records: list[EpisodeRecord] = []
     try:
         ends = run_group(protocol, jobs, run_ids, starts, lambda new: records.extend(map(detached, new)), until,
