@@ -274,3 +274,21 @@ def test_a_distributed_study_killed_midway_resumes_to_the_records_of_an_uninterr
     assert len(whole["episodes"]) == planned
     assert resumed_tables == whole
     assert set(partial) <= set(resumed_tables["episodes"])  # nothing committed before the kill was lost or changed
+
+
+def test_ctrl_c_stops_a_study_on_local_workers_with_one_line(tmp_path):
+    protocol = tmp_path / "p.toml"
+    protocol.write_text(STAGES)
+    command = ["simulate", str(protocol), "--no-progress", "--out", str(tmp_path), "--workers", "2"]
+    process = subprocess.Popen([sys.executable, "-m", "study.cli", *command], env=ENV, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)  # a group of its own, as a terminal's foreground job
+    deadline = time.monotonic() + 120
+    while committed(tmp_path / "example-quick.sqlite") == 0 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    workers = psutil.Process(process.pid).children(recursive=True)
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C sends: to the client and its workers
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130
+    assert err.strip().splitlines() == [f"interrupted: every finished episode is recorded; continue with: study "
+                                        f"{' '.join(command)} --resume"]
+    assert psutil.wait_procs(workers, timeout=30)[1] == []

@@ -69,8 +69,10 @@ import importlib.metadata
 import logging
 import math
 import platform
+import signal
+import warnings
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -80,6 +82,7 @@ from distributed import (
     Future,
     KilledWorker,
     LocalCluster,
+    WorkerPlugin,
     as_completed,
     get_worker,
 )
@@ -137,6 +140,7 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
             local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                  dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
             client = Client(local, set_as_default=False)
+            client.register_plugin(LeaveInterruptsToTheClient())
     except (OSError, ValueError) as err:
         if local is not None:
             local.close()
@@ -148,6 +152,17 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
         client.close()
         if local is not None:
             local.close()
+
+
+class LeaveInterruptsToTheClient(WorkerPlugin):
+    """A local worker ignores Ctrl-C, which the terminal sends its whole process group: the
+    client stops, then stops its workers, instead of each printing its own traceback."""
+
+    name = "coach-study-interrupts"
+    idempotent = True
+
+    def setup(self, worker) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def check_workers(client: Client) -> None:
@@ -328,7 +343,8 @@ class Simulation:
                     group.round += 1
                 self.recorded.add(cursor)
         finally:
-            self.client.cancel(list(self.tasks))
+            with suppress(OSError, TimeoutError):  # best done: a cluster out of reach drops them anyway
+                self.client.cancel(list(self.tasks))
 
     def announce(self, group: Running) -> None:
         if group.jobs:
@@ -368,10 +384,13 @@ class Simulation:
         jobs = [group.jobs[i] for i in runs]
         begun = [group.starts[i] for i in runs]
         participants = {j.participant_index for j in jobs}
-        future = self.client.submit(
-            run_span, self.fingerprint, self.protocol, jobs, [group.run_ids[i] for i in runs], begun,
-            [span_end(start.episodes, job.episodes, self.length) for job, start in zip(jobs, begun)], group.oracle,
-            {k: v for k, v in self.people.items() if k[0] in participants}, priority=-group.index, pure=False)
+        with warnings.catch_warnings():  # the runs' states are the task's inputs, however large: sent once
+            warnings.filterwarnings("ignore", "Sending large graph", UserWarning)
+            future = self.client.submit(
+                run_span, self.fingerprint, self.protocol, jobs, [group.run_ids[i] for i in runs], begun,
+                [span_end(start.episodes, job.episodes, self.length) for job, start in zip(jobs, begun)],
+                group.oracle, {k: v for k, v in self.people.items() if k[0] in participants}, priority=-group.index,
+                pure=False)
         self.tasks[future] = (group, runs, [start.episodes // self.length for start in begun])
         self.finished.add(future)
 
