@@ -128,7 +128,7 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
     here and stopped on leaving, or of the running cluster whose scheduler is at ``scheduler``.
     A scheduler that does not answer within :data:`CONNECT_TIMEOUT` seconds is a
     :class:`ClusterError` (one line)."""
-    local = None
+    local = client = None
     try:
         if scheduler is not None:
             reachable(scheduler)
@@ -141,11 +141,15 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
                                  dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
             client = Client(local, set_as_default=False)
             client.register_plugin(LeaveInterruptsToTheClient())
-    except (OSError, ValueError) as err:
-        if local is not None:
-            local.close()
-        where = f"the Dask scheduler at {scheduler}" if scheduler is not None else f"{workers} local Dask workers"
-        raise ClusterError(f"cannot reach {where}: {err}") from None
+    except BaseException as err:
+        for part in (client, local):
+            if part is not None:
+                part.close()
+        if isinstance(err, ClusterError) or not isinstance(err, (OSError, ValueError, RuntimeError)):
+            raise
+        if scheduler is not None:
+            raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+        raise ClusterError(f"cannot start {workers} local Dask workers: {err}") from None
     try:
         yield client
     finally:
@@ -171,7 +175,6 @@ def check_workers(client: Client) -> None:
     other = sorted(address for address, fingerprint in client.run(code_fingerprint).items()
                    if fingerprint != code_fingerprint())
     if other:
-        client.close()
         raise ClusterError(different(other[0]))
 
 
@@ -330,7 +333,7 @@ class Simulation:
         try:
             for cursor in range(len(self.groups)):
                 self.start_ready()
-                group = self.running.pop(cursor)  # its needs come before it, so it has started
+                group = self.running[cursor]  # its needs come before it, so it has started
                 while group.round <= group.last:
                     expected = group.expected(group.round)
                     if any((i, group.round) not in group.delivered and i not in group.failed for i in expected):
@@ -342,6 +345,7 @@ class Simulation:
                         raise errors[0]
                     group.round += 1
                 self.recorded.add(cursor)
+                del self.running[cursor]
         finally:
             with suppress(OSError, TimeoutError):  # best done: a cluster out of reach drops them anyway
                 self.client.cancel(list(self.tasks))
