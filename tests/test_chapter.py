@@ -180,7 +180,7 @@ def made_up(job, episode):
     return 10 * job.condition_index + episode + job.participant_index
 
 
-def synthetic_experiment(figure, name, args):
+def synthetic_experiment(figure, name, args, client=None):
     """``study reproduce``'s run_experiment, writing made-up records instead of simulating."""
     return write_study(name, args.out, made_up, scale="full" if name.startswith("ch4-table4-2") else "quick")
 
