@@ -129,6 +129,10 @@ def cluster(workers: int | None = None, scheduler: str | None = None) -> Iterato
     A scheduler that does not answer within :data:`CONNECT_TIMEOUT` seconds is a
     :class:`ClusterError` (one line)."""
     local = client = None
+    # An interruption cuts the client's waits short, and the cancelling callback Dask then leaves
+    # on its event loop can fail there; tornado would log that with a traceback under the one
+    # line the command prints. Everything else Dask reports comes through its own loggers.
+    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     try:
         if scheduler is not None:
             reachable(scheduler)
