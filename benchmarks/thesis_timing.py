@@ -27,13 +27,8 @@ ROOT = Path(__file__).parents[1]
 
 
 def studies(chapters: list[int]) -> list[tuple[int, str]]:
-    """(chapter, study name) of every protocol the chapters run, companions after each chapter."""
-    rows = []
-    for chapter in (CHAPTERS[number] for number in chapters):
-        rows += [(chapter.number, name) for _, name in chapter.experiments]
-        if chapter.companion:
-            rows += [(chapter.number, name) for name in chapter.companion.studies.values()]
-    return rows
+    """(chapter, study name) of every protocol the chapters run, as ``study reproduce`` runs them."""
+    return [(number, name) for number in chapters for _, name in CHAPTERS[number].studies()]
 
 
 def children_cpu() -> float:

@@ -68,6 +68,13 @@ class Chapter:
     def page(self) -> str:
         return f"chapter{self.number}.html"
 
+    def studies(self) -> list[tuple[str, str]]:
+        """(label, study name) of every study the chapter runs, in order: its experiments, then
+        their companions (which set the experiments' claims beside their own)."""
+        companions = [(f"{figure}, {self.companion.label}", self.companion.studies[name])
+                      for figure, name in self.experiments if self.companion and name in self.companion.studies]
+        return [*self.experiments, *companions]
+
 
 @dataclasses.dataclass(frozen=True)
 class Overlay:

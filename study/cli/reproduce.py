@@ -90,10 +90,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     with on_cluster(args) as client:  # one cluster for every experiment
         for number in args.chapter or sorted(CHAPTERS):
             chapter = CHAPTERS[number]
-            files = [run_experiment(figure, name, args, client) for figure, name in chapter.experiments]
-            files += [run_experiment(f"{figure}, {chapter.companion.label}", chapter.companion.studies[name], args,
-                                     client)
-                      for figure, name in chapter.experiments if chapter.companion and name in chapter.companion.studies]
+            files = [run_experiment(label, name, args, client) for label, name in chapter.studies()]
             pages.append(build_chapter(chapter, files, args.out / "report"))
             print(f"chapter {number}: {pages[-1].page.resolve()}", file=sys.stderr)
     if args.markdown:
