@@ -35,6 +35,7 @@ import re
 from functools import lru_cache
 from typing import Annotated
 
+import numba
 import numpy as np
 from pydantic import AfterValidator
 from scipy import stats
@@ -230,8 +231,11 @@ class History:
         credit : array, shape (length,)
             c_k for k = 0 … length-1 steps back (:func:`credits`).
         """
-        k = np.flatnonzero(credit)
-        weights = credit[k].reshape(1, -1, *[1] * (self.rows[name].ndim - 2))
+        k, rows = np.flatnonzero(credit), self.rows[name]
+        if rows.dtype == float and len(k):
+            flat = rows.reshape(*rows.shape[:2], -1)
+            return _credited(flat, (self.t - k) % self.length, credit[k]).reshape(len(rows), *rows.shape[2:])
+        weights = credit[k].reshape(1, -1, *[1] * (rows.ndim - 2))
         return (weights * self.back(name, k)).sum(axis=1)
 
     def recall(self, name: str, delay: np.ndarray) -> np.ndarray:
@@ -248,3 +252,20 @@ class History:
         1 once the episode is longer than the credit window."""
         inside = np.arange(len(credit))[None, :] < self.steps[:, None]
         return np.where(self.steps >= len(credit), 1.0, (inside * credit).sum(axis=1) / credit.sum())
+
+
+@numba.njit(cache=True)
+def _credited(rows: np.ndarray, slots: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Σ_k weights[k]·rows[:, slots[k]] summed k by k, as numpy sums a middle axis: the same
+    numbers as :meth:`History.credited`'s broadcast (tested), without its (B, k, X) temporaries.
+    rows (B, length, X) -> (B, X)."""
+    runs, _, width = rows.shape
+    out = np.empty((runs, width))
+    for b in range(runs):
+        for i in range(width):
+            total = weights[0] * rows[b, slots[0], i]
+            for k in range(1, len(slots)):
+                total = total + weights[k] * rows[b, slots[k], i]
+            out[b, i] = total
+    return out
+

@@ -8,6 +8,7 @@ from study.approximators import task_features
 from study.credit import credits
 from study.interfaces import Step
 from study.learners.coach import Coach, CoachParams
+from study.learners.kernels import add_outer, human_model_step
 from study.participants.teachers import CorrectiveTeacher, TeacherModel
 from tasks import control_period, make_task
 
@@ -180,3 +181,20 @@ def test_per_state_steps_near_the_episode_start_move_the_action_by_alpha_times_e
         learner.learn(told(np.array([[1.0]])))
         assert learner.act(f)[0, 0] == pytest.approx(0.25)
 
+
+
+@pytest.mark.parametrize("features", [4, 256, 625])
+def test_the_compiled_human_model_and_policy_steps_equal_numpys_to_the_bit(features):
+    rng = np.random.default_rng(features)
+    runs, channels = 9, 2
+    v, w = rng.normal(0, 3, (runs, channels, features)), rng.normal(0, 3, (runs, channels, features))
+    f = rng.dirichlet(np.ones(features), runs)
+    h = rng.choice([-1.0, 0.0, 1.0], (runs, channels))
+    given, beta, scale = h != 0, 0.3, rng.normal(size=(runs, channels))
+    error = given * (h - (v * f[:, None, :]).sum(axis=-1))  # (3.8) as numpy broadcasts it
+    v_numpy = v + (beta * error)[:, :, None] * f[:, None, :]
+    prediction = human_model_step(v, f, h, given, beta)
+    assert np.array_equal(v, v_numpy) and np.array_equal(prediction, (v_numpy * f[:, None, :]).sum(axis=-1))
+    w_numpy = w + scale[:, :, None] * f[:, None, :]
+    add_outer(w, scale, f)
+    assert np.array_equal(w, w_numpy)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from study.approximators import RBFGrid, task_features
-from study.approximators.rbf import tensor_product
+from study.approximators.rbf import gaussian_memberships, tensor_product
 from study.credit import History, credits, delay_spec, delay_steps
 from tasks import make_task
 
@@ -120,3 +120,37 @@ def test_the_compiled_tensor_product_equals_numpys_broadcast_products_to_the_bit
         for m in memberships:  # the products as numpy broadcasts them, dimension by dimension
             expected = (expected[:, :, None] * m[:, None, :]).reshape(runs, -1)
         assert np.array_equal(tensor_product(memberships), expected)
+
+
+def features_in_numpy(grid: RBFGrid, obs: np.ndarray) -> np.ndarray:
+    """Each dimension's memberships by gaussian_memberships, multiplied as numpy broadcasts them."""
+    out = np.ones((len(obs), 1))
+    for d, (centres, width) in enumerate(zip(grid.centres, grid.widths)):
+        m = gaussian_memberships(obs[:, d], centres, width)
+        out = (out[:, :, None] * m[:, None, :]).reshape(len(obs), -1)
+    return out
+
+
+@pytest.mark.parametrize("sizes", [[2], [4, 4, 4, 4], [3, 9, 5], [130, 2], [7, 5, 5, 7, 7]])
+def test_the_compiled_grid_features_equal_numpys_memberships_and_products_to_the_bit(sizes):
+    rng = np.random.default_rng(sum(sizes))
+    grid = RBFGrid(tuple(np.linspace(-rng.uniform(0.1, 5), rng.uniform(0.1, 5), k) for k in sizes))
+    for runs in (1, 50):
+        obs = rng.normal(0, 3, (runs, len(sizes)))
+        assert np.array_equal(grid(obs), features_in_numpy(grid, obs))
+    obs[0, 0] = np.nan  # a diverged state: NaN features, as numpy's
+    assert np.array_equal(grid(obs), features_in_numpy(grid, obs), equal_nan=True)
+    assert np.isnan(grid(obs)[0]).all() and not np.isnan(grid(obs)[1:]).any()
+
+
+@pytest.mark.parametrize("length, shape", [(1, (3,)), (12, (256,)), (30, ()), (7, (2, 3))])
+def test_the_compiled_credited_sum_equals_numpys_broadcast_to_the_bit(length, shape):
+    rng = np.random.default_rng(length)
+    history = History(4, length, x=shape)
+    for _ in range(length + 5):
+        history.push(x=rng.normal(0, 100, (4, *shape)))
+    credit = rng.random(length) * (rng.random(length) < 0.6)
+    credit[0] = 0.3  # at least one step credited
+    k = np.flatnonzero(credit)
+    weights = credit[k].reshape(1, -1, *[1] * len(shape))
+    assert np.array_equal(history.credited("x", credit), (weights * history.back("x", k)).sum(axis=1))

@@ -38,6 +38,7 @@ from study.approximators.primitives import RIDGE, ridge_regression
 from study.approximators.rbf import RBFGrid
 from study.credit import Delay, History
 from study.interfaces import PARAMETERS, Flag, Number, PerDimension, Step
+from study.learners.kernels import action_values, add_outer, human_model_step
 
 
 @dataclass(frozen=True, config=PARAMETERS)
@@ -105,7 +106,7 @@ class Coach:
         """P(s) for a batch of observations, shape (B, n) -> (B, D); remembers f(s) for credit."""
         f = self.features(obs)
         self._remember(obs, f)
-        return (self.w * f[:, None, :]).sum(axis=-1)
+        return action_values(self.w, f)
 
     def _remember(self, obs: np.ndarray, f: np.ndarray) -> None:
         self.history.push(features=f)
@@ -116,20 +117,21 @@ class Coach:
         given = h != 0
         if not given.any():
             return
-        f = self.history.credited("features", self.credit)[:, None, :]  # f_cred (3.9)
+        f = self.history.credited("features", self.credit)  # f_cred (3.9)
         rate = self._update_human_model(h, given, f)
-        self.w += self._step(rate, h, f)
+        add_outer(self.w, self._scale(rate, h, f), f)
 
-    def _step(self, rate: np.ndarray, h: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """Δw = α·h·e·f_cred (3.4), the per-state step's over ‖f_cred‖²/m; rate and h (B, D), f_cred (B, 1, F)."""
+    def _scale(self, rate: np.ndarray, h: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Δw = scale ⊗ f_cred with scale = α·h·e (3.4), the per-state step's over ‖f_cred‖²/m;
+        rate and h (B, D), f_cred (B, F)."""
         if self.params.per_state_step:
             rate = rate * self._per_state(f)
-        return (rate * h * self.e)[:, :, None] * f
+        return rate * h * self.e
 
     def _per_state(self, f: np.ndarray) -> np.ndarray:
         """m/‖f_cred‖², shape (B, 1): the per-state step's factor (``per_state_step``)."""
         share = self.history.credit_in_episode(self.credit)[:, None]
-        return share / np.maximum((f * f).sum(axis=-1), np.finfo(float).tiny)
+        return share / np.maximum((f * f).sum(axis=-1, keepdims=True), np.finfo(float).tiny)
 
     def _update_human_model(self, h: np.ndarray, given: np.ndarray, f: np.ndarray) -> np.ndarray:
         """Update H where a correction was given (3.8) and return the rate α per dimension (3.1)."""
@@ -140,9 +142,7 @@ class Coach:
             self.h_mean += given * p.beta * (h - self.h_mean)
             prediction = self.h_mean
         else:
-            error = given * (h - (self.v * f).sum(axis=-1))
-            self.v += (p.beta * error)[:, :, None] * f
-            prediction = (self.v * f).sum(axis=-1)
+            prediction = human_model_step(self.v, f, np.asarray(h, dtype=float), given, float(p.beta))
         rate = np.abs(prediction) + p.bias
         if p.alpha_max is not None:
             rate = p.alpha_max * rate
@@ -199,8 +199,8 @@ class TaskSpaceCoach(Coach):
     def _remember(self, obs: np.ndarray, f: np.ndarray) -> None:
         self.history.push(features=f, obs=obs)
 
-    def _step(self, rate: np.ndarray, h: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """Δw = error_q·Φ^cred, error_q the task's map of error_X = h·e·α (B, K) at the credited
+    def _scale(self, rate: np.ndarray, h: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Δw = error_q ⊗ Φ^cred, error_q the task's map of error_X = h·e·α (B, K) at the credited
         observation; the per-state step divides the actions' error, not error_X, by ‖f_cred‖²/m, so
         that error_X is how far the correction moves the effector at the corrected moment."""
         share = self.history.credit_in_episode(self.credit)[:, None]  # the credit's weight on the episode
@@ -208,4 +208,4 @@ class TaskSpaceCoach(Coach):
         error = self.action_error(obs, rate * h * self.e)
         if self.params.per_state_step:
             error = error * self._per_state(f)
-        return error[:, :, None] * f
+        return error
