@@ -14,6 +14,7 @@ import sys
 from reports.experiments import EXPERIMENTS
 from study.cli import (
     calibrate,
+    compare,
     demo,
     export,
     participants,
@@ -43,6 +44,7 @@ A typical session:
                                                           run a person's live session
   study replay studies/example-quick-live.sqlite          check a recorded session replays exactly
   study calibrate studies/example-quick-live.sqlite       fit teacher models to its live participants
+  study compare studies/ elsewhere/                       check that two runs of the same studies agree
   study demo                                              all of it on a small protocol
   study reproduce --scale quick                           every experiment of the thesis and its pages
   study chapter4 --scale quick                            one chapter's experiments and its page
@@ -83,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="study", description=DESCRIPTION, formatter_class=formatter)
     commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
     for command in (validate, simulate, report, demo, participants, export, reproduce, power, session, replay,
-                    calibrate):
+                    calibrate, compare):
         command.add_parser(commands, formatter)
     return parser
 
