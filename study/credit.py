@@ -241,7 +241,11 @@ class History:
     def recall(self, name: str, delay: np.ndarray) -> np.ndarray:
         """Each run's value ``delay`` steps before the latest (meaningless where not :meth:`seen`),
         shape (B, ...); ``delay`` of shape (B,), below ``length``."""
-        return self.rows[name][np.arange(len(delay)), (self.t - delay) % self.length]
+        rows = self.rows[name]
+        if rows.dtype != float:
+            return rows[np.arange(len(delay)), (self.t - delay) % self.length]
+        flat = rows.reshape(*rows.shape[:2], -1)
+        return _recalled(flat, self.t, np.asarray(delay), self.length).reshape(len(rows), *rows.shape[2:])
 
     def seen(self, delay: np.ndarray) -> np.ndarray:
         """Whether the step ``delay`` before the latest belongs to the run's episode; shape (B,)."""
@@ -267,5 +271,17 @@ def _credited(rows: np.ndarray, slots: np.ndarray, weights: np.ndarray) -> np.nd
             for k in range(1, len(slots)):
                 total = total + weights[k] * rows[b, slots[k], i]
             out[b, i] = total
+    return out
+
+
+@numba.njit(cache=True)
+def _recalled(rows: np.ndarray, t: int, delay: np.ndarray, length: int) -> np.ndarray:
+    """rows[b, (t - delay[b]) mod length] for every run b: :meth:`History.recall`'s gather without
+    its index arrays; rows (B, length, X) -> (B, X)."""
+    out = np.empty((rows.shape[0], rows.shape[2]))
+    for b in range(rows.shape[0]):
+        slot = (t - delay[b]) % length  # Python's modulo, as numpy's: never negative
+        for i in range(rows.shape[2]):
+            out[b, i] = rows[b, slot, i]
     return out
 

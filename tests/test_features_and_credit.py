@@ -154,3 +154,14 @@ def test_the_compiled_credited_sum_equals_numpys_broadcast_to_the_bit(length, sh
     k = np.flatnonzero(credit)
     weights = credit[k].reshape(1, -1, *[1] * len(shape))
     assert np.array_equal(history.credited("x", credit), (weights * history.back("x", k)).sum(axis=1))
+
+
+@pytest.mark.parametrize("shape", [(), (4,), (2, 3)])
+def test_recall_gathers_each_runs_delayed_value_as_numpys_fancy_index(shape):
+    rng = np.random.default_rng(len(shape))
+    history = History(6, 9, x=shape)
+    for _ in range(13):
+        history.push(x=rng.normal(size=(6, *shape)))
+    delay = rng.integers(0, 9, 6)
+    expected = history.rows["x"][np.arange(6), (history.t - delay) % history.length]
+    assert np.array_equal(history.recall("x", delay), expected) and history.recall("x", delay).shape == (6, *shape)

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from study.participants.teachers import CorrectiveTeacher, EffectorTeacher, TeacherModel
+from study.participants.teachers import (
+    CorrectiveTeacher,
+    EffectorTeacher,
+    TeacherModel,
+    _attended,
+    cap_alternation,
+)
 
 
 def oracle(obs):
@@ -300,3 +306,25 @@ def test_fatigue_lengthens_the_reaction_delay_by_its_fraction_per_session_episod
         t = CorrectiveTeacher(model, oracle, 1, 1, 1, 0.02, 100, session=(np.array([start]), np.array([start + 1])))
         h = batch_feedback(t, obs, np.zeros((1, 100, 1)), seeds=(22,))[0]
         assert list(np.flatnonzero(h)) == [50 + lag]
+
+
+def test_the_compiled_caps_and_attention_equal_numpys_where_element_by_element():
+    rng = np.random.default_rng(11)
+    runs, channels, steps = 40, 2, 30
+    h = rng.choice([-1.0, 0.0, 1.0], (runs, channels))
+    last_sign, last_time = rng.choice([-1.0, 0.0, 1.0], (runs, channels)), rng.choice([-np.inf, 0.3, 0.5, 0.58], (runs, channels))
+    last_time[0] = np.inf  # nothing compares after it
+    now, gap, interval = np.full((runs, 1), 0.6), rng.choice([0.0, 0.1], (runs, 1)), rng.choice([0.0, 0.05], (runs, 1))
+    since = now - last_time + 1e-9  # cap_alternation as numpy wrote it
+    too_soon = ((h == -last_sign) & (since < gap)) | (since < interval)
+    capped = np.where(too_soon, 0.0, h)
+    expected = capped, np.where(capped != 0, capped, last_sign), np.where(capped != 0, now, last_time)
+    for ours, theirs in zip(cap_alternation(h, last_sign, last_time, now, gap, interval), expected):
+        assert np.array_equal(ours, theirs) and np.array_equal(np.signbit(ours), np.signbit(theirs))
+    given, flip = rng.random(runs) < 0.5, rng.random((runs, steps, channels)) < 0.3
+    t, wait, judged = rng.integers(0, steps, runs), rng.random((runs, 1)) < 0.5, rng.choice([0.2, 0.55], runs)
+    signs = h * given[:, None]  # the teacher's attention, mistakes and waiting as numpy wrote them
+    signs = np.where(flip[np.arange(runs), t], -signs, signs)
+    signs = np.where(wait & (judged[:, None] < last_time - 1e-9), 0.0, signs)
+    ours = _attended(h, given, flip, t, wait, judged, last_time)
+    assert np.array_equal(ours, signs) and np.array_equal(np.signbit(ours), np.signbit(signs))  # -0.0 as numpy's

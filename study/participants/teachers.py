@@ -127,6 +127,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Annotated, Callable
 
+import numba
 import numpy as np
 from annotated_types import Ge, Gt, Le, Lt
 from pydantic.dataclasses import dataclass
@@ -196,11 +197,12 @@ def window_length(delay: str, period: float) -> int:
     return len(credits(delay, period))
 
 
+@numba.njit(cache=True)
 def cap_alternation(signal: np.ndarray, last_sign: np.ndarray, last_time: np.ndarray, now: np.ndarray,
-                    min_gap: float | np.ndarray, min_interval: float | np.ndarray = 0.0
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    min_gap: np.ndarray, min_interval: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Drop feedback opposite to the channel's last one given less than ``min_gap`` seconds ago,
-    and any feedback less than ``min_interval`` seconds after the channel's last.
+    and any feedback less than ``min_interval`` seconds after the channel's last; one compiled
+    loop (numpy's ``np.where`` of each part, element by element).
 
     Parameters
     ----------
@@ -208,18 +210,42 @@ def cap_alternation(signal: np.ndarray, last_sign: np.ndarray, last_time: np.nda
         This step's feedback per channel, and each channel's last given sign and its time.
     now : array, shape (B, 1)
         The wall-clock time of this step, in seconds.
-    min_gap, min_interval : float, or array of shape (B, 1)
-        For every run, or each run's own.
+    min_gap, min_interval : array, shape (B, 1)
+        Each run's own.
 
     Returns
     -------
     The capped signal and the updated ``last_sign`` and ``last_time``.
     """
-    since = now - last_time + 1e-9  # step times are multiples of the period: no rounding in or out
-    too_soon = ((signal == -last_sign) & (since < min_gap)) | (since < min_interval)
-    signal = np.where(too_soon, 0.0, signal)
-    given = signal != 0
-    return signal, np.where(given, signal, last_sign), np.where(given, now, last_time)
+    capped, sign, time = np.empty(signal.shape), np.empty(signal.shape), np.empty(signal.shape)
+    for b in range(signal.shape[0]):
+        for k in range(signal.shape[1]):
+            since = now[b, 0] - last_time[b, k] + 1e-9  # step times are multiples of the period: no rounding in or out
+            too_soon = (signal[b, k] == -last_sign[b, k] and since < min_gap[b, 0]) or since < min_interval[b, 0]
+            capped[b, k] = 0.0 if too_soon else signal[b, k]
+            given = capped[b, k] != 0
+            sign[b, k] = capped[b, k] if given else last_sign[b, k]
+            time[b, k] = now[b, 0] if given else last_time[b, k]
+    return capped, sign, time
+
+
+@numba.njit(cache=True)
+def _attended(h: np.ndarray, given: np.ndarray, flip: np.ndarray, t: np.ndarray, wait: np.ndarray, judged: np.ndarray,
+              last_time: np.ndarray) -> np.ndarray:
+    """The judged signs h (B, K) where the teacher attends (``given``), flipped where it errs at its
+    step t (``flip`` (B, max_steps, K)), and none on a channel of a run that waits for the effect
+    (``wait`` (B, 1)) about a state seen at ``judged`` seconds, before its last feedback there.
+    numpy's ``h * given``, ``np.where(flip, -h, h)`` and ``np.where(waiting, 0.0, h)``, element by element."""
+    out = np.empty(h.shape)
+    for b in range(h.shape[0]):
+        for k in range(h.shape[1]):
+            sign = h[b, k] * (1.0 if given[b] else 0.0)
+            if flip[b, t[b], k]:
+                sign = -sign
+            if wait[b, 0] and judged[b] < last_time[b, k] - 1e-9:  # it judges states after its last feedback
+                sign = 0.0
+            out[b, k] = sign
+    return out
 
 
 class SimulatedTeacher:
@@ -320,10 +346,7 @@ class SimulatedTeacher:
         given = self.give[runs, t] & self.seen.seen(delay)
         action = self.seen.recall("action", delay)
         h = self._judge(self._anticipate(self.seen.recall("obs", delay), action, t, given), action)
-        h *= given[:, None]
-        h = np.where(self.flip[runs, t], -h, h)
-        if self.wait.any():  # the state judged must come at or after the channel's last feedback
-            h = np.where(self.wait & (((t - delay) * self.period)[:, None] < self.last_time - 1e-9), 0.0, h)
+        h = _attended(h, given, self.flip, t, self.wait, (t - delay) * self.period, self.last_time)
         now = (t * self.period)[:, None]
         if self.burst_u is not None:
             h = self._repeat(h, t, now)

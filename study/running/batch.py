@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 from study.errors import StudyError
@@ -191,15 +192,14 @@ class Batch:
     def _keep(self, obs: np.ndarray, action: np.ndarray, signal: np.ndarray | None, reward: np.ndarray) -> None:
         """Add the step to the returns, the feedback counts and the traces."""
         if signal is not None and self.signal_kind != "demonstration":  # a demonstrated point is no feedback
-            self.feedback_steps += (signal != 0).reshape(len(obs), -1).any(axis=1)
+            _count_given(self.feedback_steps, signal.reshape(len(obs), -1))
         if self.step_based:
             self.step_rewards[np.arange(len(obs)), self.steps] = reward
             self.step_obs[np.arange(len(obs)), self.steps] = obs
         if self.stride:
-            runs = np.arange(len(obs))
             values = {"obs": obs, "action": action, "reward": reward, "feedback": signal}
             for key, buffer in self.trace.items():
-                buffer[runs, self.steps] = values[key]
+                _write_step(buffer.reshape(*buffer.shape[:2], -1), self.steps, values[key].reshape(len(obs), -1))
         self.returns += reward
         self.steps += 1
 
@@ -230,3 +230,23 @@ class Batch:
     def close(self) -> None:
         """Release the world (an engine's connection)."""
         self.world.close()
+
+
+@numba.njit(cache=True)
+def _count_given(counts: np.ndarray, signal: np.ndarray) -> None:
+    """Add 1 to the count of each run whose signal (B, K) is not all 0, in place."""
+    for b in range(signal.shape[0]):
+        for k in range(signal.shape[1]):
+            if signal[b, k] != 0:
+                counts[b] += 1
+                break
+
+
+@numba.njit(cache=True)
+def _write_step(buffer: np.ndarray, steps: np.ndarray, value: np.ndarray) -> None:
+    """buffer[b, steps[b]] = value[b] for every run, cast to the buffer's type as numpy casts;
+    buffer (B, T, X), value (B, X)."""
+    for b in range(buffer.shape[0]):
+        for i in range(buffer.shape[2]):
+            buffer[b, steps[b], i] = value[b, i]
+
