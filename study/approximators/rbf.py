@@ -36,7 +36,7 @@ class RBFGrid:
         """σ per dimension: the spacing between neighbouring centres."""
         return np.array([c[1] - c[0] for c in self.centres])
 
-    @property
+    @cached_property
     def n_features(self) -> int:
         return int(np.prod([len(c) for c in self.centres]))
 

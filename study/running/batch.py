@@ -139,7 +139,8 @@ class Batch:
         for run in range(len(self.run_ids)):
             self.start_episode(run)
         active = self.episode < limit
-        while active.any() and keep_going(active):
+        going = active.any() and keep_going(active)  # asked again only when an episode ends
+        while going:
             done = self.step()
             if done.any():
                 ended = np.flatnonzero(done & active)
@@ -148,6 +149,7 @@ class Batch:
                 active = self.episode < limit
                 for run in np.flatnonzero(done):
                     self.start_episode(run)
+                going = active.any() and keep_going(active)
 
     def start_episode(self, run: int) -> None:
         rng = self.generators[run]
