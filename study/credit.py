@@ -267,10 +267,10 @@ def _credited(rows: np.ndarray, slots: np.ndarray, weights: np.ndarray) -> np.nd
     out = np.empty((runs, width))
     for b in range(runs):
         for i in range(width):
-            total = weights[0] * rows[b, slots[0], i]
-            for k in range(1, len(slots)):
-                total = total + weights[k] * rows[b, slots[k], i]
-            out[b, i] = total
+            out[b, i] = weights[0] * rows[b, slots[0], i]
+        for k in range(1, len(slots)):  # row by row, each element's sum still in k's order
+            for i in range(width):
+                out[b, i] = out[b, i] + weights[k] * rows[b, slots[k], i]
     return out
 
 

@@ -48,7 +48,7 @@ def block_dot(w: np.ndarray, f: np.ndarray, lo: int, n: int) -> float:
     return total
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def pairwise_dot(w: np.ndarray, f: np.ndarray, stack: np.ndarray, left: np.ndarray) -> float:
     """Σ w[i]·f[i] in numpy's pairwise order: a row longer than BLOCK is the sum of its two halves,
     the first a multiple of 8 long. Rows of one or two blocks are summed here, short enough to

@@ -38,7 +38,7 @@ from study.approximators.primitives import RIDGE, ridge_regression
 from study.approximators.rbf import RBFGrid
 from study.credit import Delay, History
 from study.interfaces import PARAMETERS, Flag, Number, PerDimension, Step
-from study.learners.kernels import action_values, add_outer, human_model_step
+from study.learners.kernels import add_outer, human_model_step
 
 
 @dataclass(frozen=True, config=PARAMETERS)
@@ -106,7 +106,7 @@ class Coach:
         """P(s) for a batch of observations, shape (B, n) -> (B, D); remembers f(s) for credit."""
         f = self.features(obs)
         self._remember(obs, f)
-        return action_values(self.w, f)
+        return (self.w * f[:, None, :]).sum(axis=-1)
 
     def _remember(self, obs: np.ndarray, f: np.ndarray) -> None:
         self.history.push(features=f)
