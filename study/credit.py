@@ -239,13 +239,16 @@ class History:
         return (weights * self.back(name, k)).sum(axis=1)
 
     def recall(self, name: str, delay: np.ndarray) -> np.ndarray:
-        """Each run's value ``delay`` steps before the latest (meaningless where not :meth:`seen`),
-        shape (B, ...); ``delay`` of shape (B,), below ``length``."""
-        rows = self.rows[name]
+        """Each run's value ``delay`` steps before the latest (meaningless where not :meth:`seen`):
+        ``delay`` of shape (B,) gives shape (B, ...); of shape (B, K), K steps a run, (B, K, ...).
+        Every delay below ``length``."""
+        rows, delays = self.rows[name], np.asarray(delay) if np.ndim(delay) == 2 else np.asarray(delay)[:, None]
         if rows.dtype != float:
-            return rows[np.arange(len(delay)), (self.t - delay) % self.length]
-        flat = rows.reshape(*rows.shape[:2], -1)
-        return _recalled(flat, self.t, np.asarray(delay), self.length).reshape(len(rows), *rows.shape[2:])
+            recalled = rows[np.arange(len(delays))[:, None], (self.t - delays) % self.length]
+        else:
+            flat = rows.reshape(*rows.shape[:2], -1)
+            recalled = _recalled(flat, self.t, delays, self.length).reshape(*delays.shape, *rows.shape[2:])
+        return recalled if np.ndim(delay) == 2 else recalled[:, 0]
 
     def seen(self, delay: np.ndarray) -> np.ndarray:
         """Whether the step ``delay`` before the latest belongs to the run's episode; shape (B,)."""
@@ -276,12 +279,12 @@ def _credited(rows: np.ndarray, slots: np.ndarray, weights: np.ndarray) -> np.nd
 
 @numba.njit(cache=True)
 def _recalled(rows: np.ndarray, t: int, delay: np.ndarray, length: int) -> np.ndarray:
-    """rows[b, (t - delay[b]) mod length] for every run b: :meth:`History.recall`'s gather without
-    its index arrays; rows (B, length, X) -> (B, X)."""
-    out = np.empty((rows.shape[0], rows.shape[2]))
+    """rows[b, (t - delay[b, k]) mod length] for every run b and k: :meth:`History.recall`'s gather
+    without its index arrays; rows (B, length, X), delay (B, K) -> (B, K, X)."""
+    out = np.empty((rows.shape[0], delay.shape[1], rows.shape[2]))
     for b in range(rows.shape[0]):
-        slot = (t - delay[b]) % length  # Python's modulo, as numpy's: never negative
-        for i in range(rows.shape[2]):
-            out[b, i] = rows[b, slot, i]
+        for k in range(delay.shape[1]):
+            slot = (t - delay[b, k]) % length  # Python's modulo, as numpy's: never negative
+            for i in range(rows.shape[2]):
+                out[b, k, i] = rows[b, slot, i]
     return out
-

@@ -165,3 +165,15 @@ def test_recall_gathers_each_runs_delayed_value_as_numpys_fancy_index(shape):
     delay = rng.integers(0, 9, 6)
     expected = history.rows["x"][np.arange(6), (history.t - delay) % history.length]
     assert np.array_equal(history.recall("x", delay), expected) and history.recall("x", delay).shape == (6, *shape)
+
+
+def test_recall_of_several_delays_a_run_gathers_each_as_one_delay_does():
+    rng = np.random.default_rng(5)
+    history = History(4, 9, x=(2,))
+    for _ in range(11):
+        history.push(x=rng.normal(size=(4, 2)))
+    delays = rng.integers(0, 9, (4, 3))
+    together = history.recall("x", delays)
+    assert together.shape == (4, 3, 2)
+    assert all(np.array_equal(together[:, k], history.recall("x", delays[:, k])) for k in range(3))
+    assert history.recall("x", np.zeros((4, 0), dtype=int)).shape == (4, 0, 2)

@@ -278,12 +278,14 @@ class SimulatedTeleoperator:
 
     def _predict(self, belief: np.ndarray, delay: np.ndarray, perceived: np.ndarray) -> np.ndarray:
         """Roll the perceived state forward through the keys held since, to the present."""
-        for k in range(int(delay.max(initial=0))):
+        steps = int(delay.max(initial=0))
+        # The keys held k = 0 … steps-1 steps after the perceived one, at once: (steps, B, D).
+        held = self.seen.recall("held", np.maximum(delay[:, None] - np.arange(steps), 0)).transpose(1, 0, 2).copy()
+        for k in range(steps):
             rolling = (k < delay) & perceived
             if not rolling.any():
                 break
-            held = self.seen.recall("held", np.maximum(delay - k, 0))  # the keys of the k-th step after
-            belief = np.where(rolling[:, None], self.forward(belief, held), belief)
+            belief = np.where(rolling[:, None], self.forward(belief, held[k]), belief)
         return belief
 
     def end_episode(self, run: int, episode_return: float) -> None:
