@@ -278,7 +278,8 @@ def test_a_distributed_study_killed_midway_resumes_to_the_records_of_an_uninterr
 
 def test_ctrl_c_stops_a_study_on_local_workers_with_one_line(tmp_path):
     protocol = tmp_path / "p.toml"
-    protocol.write_text(STAGES.replace("episodes = 25", "episodes = 400"))  # still running when stopped
+    # Minutes of work, so that it is still running when stopped however loaded the machine
+    protocol.write_text(STAGES.replace("episodes = 25", "episodes = 400").replace("max_steps = 400", "max_steps = 1000"))
     command = ["simulate", str(protocol), "--no-progress", "--out", str(tmp_path), "--workers", "2"]
     process = subprocess.Popen([sys.executable, "-m", "study.cli", *command], env=ENV, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)  # a group of its own, as a terminal's foreground job
