@@ -3,18 +3,22 @@ changes what a study records.
 
 The digests in ``data/quick_records.json`` were made from the study files that the code before
 the compiled kernels, the snapshot codec and ``snapshot_every`` (commit ec4f0b7) wrote for
-today's protocol files; ``study compare`` found every shipped protocol's records identical
-before and after (README, "Speed"). A digest is the sha256 of a table's rows in key order,
+today's protocol files, on each machine the file lists; ``study compare`` found every shipped
+protocol's records identical before and after (README, "Speed"). A digest is the sha256 of a table's rows in key order,
 blobs as their arrays' names, dtypes, shapes and bytes, snapshots at the episodes that
 ``snapshot_every = 10`` keeps, so the codec and the snapshots kept do not enter it. The records
 are numpy's arithmetic on this machine's CPU (its vectorised exponential, for one): elsewhere
-they may differ in the last bits, so the digests say what they were made on, and the test runs
-only there.
+they differ in the last bits (the two machines listed differ in most protocols' snapshots), so
+each machine's digests say what they were made on, and the test runs only where one matches.
+To add a machine, simulate the protocols at --scale quick into FOLDER with commit ec4f0b7's
+code and today's protocol files, then run ``python tests/golden.py FOLDER``.
 """
 
 import hashlib
+import json
 import platform
 import sqlite3
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +35,12 @@ def made_on() -> dict[str, str]:
 
     return {"numpy": np.__version__, "machine": platform.machine(),
             "simd": " ".join(name for name, found in __cpu_features__.items() if found)}
+
+
+def golden() -> dict[str, dict[str, str]] | None:
+    """This machine's digests of each protocol, or None where they were not made here."""
+    machines = json.loads(DIGESTS.read_text())["machines"]
+    return next((m["protocols"] for m in machines if m["made_on"] == made_on()), None)
 
 
 def digests(path: Path) -> dict[str, str]:
@@ -62,3 +72,16 @@ def _cell(cell) -> bytes:
         return repr(cell).encode() + b"\0"
     return b"".join(f"{name}:{a.dtype.str}:{a.shape}:".encode() + np.ascontiguousarray(a).tobytes()
                     for name, a in sorted(unpack(cell).items())) + b"\0"
+
+
+def add_this_machine(folder: Path) -> None:
+    """Add (or replace) this machine's digests, made from FOLDER's quick-scale study files."""
+    machines = json.loads(DIGESTS.read_text())["machines"]
+    protocols = {name: digests(folder / f"{name}-quick.sqlite") for name in sorted(machines[0]["protocols"])}
+    kept = [m for m in machines if m["made_on"] != made_on()]
+    text = json.dumps({"machines": [*kept, {"made_on": made_on(), "protocols": protocols}]}, indent=1)
+    DIGESTS.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    add_this_machine(Path(sys.argv[1]))
